@@ -1,0 +1,3 @@
+from skinrender.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,164 @@
+"""The one exception tree of skinrender, and the exit code of each branch.
+
+::
+
+    * SkinrenderError
+      x InputError                    -> exit 2
+        + GltfLoadError               not glTF/GLB, bad JSON, truncated chunk, missing or unsafe URI
+        + GltfValidationError         carries issues: list of (json_path, message)
+        + UnsupportedFeatureError     an extensionsRequired entry skinrender does not implement
+        + ResourceLimitError          the file asks for more than a configured limit allows
+        + AnimationNotFoundError      carries name and the available clips
+        + TimelineError               a timeline spec or file that cannot be used
+        + OptionError                 an invalid option or combination of options
+        + OutputExistsError           output files exist and neither --overwrite nor --skip-existing
+      x RenderError                   -> exit 1
+        + ContextCreationError        carries attempts: list of (backend, reason)
+        + ShaderCompileError          carries file, defines and the driver log
+      x OutputError                   -> exit 1   cannot write, missing encoder, disk full
+      x Interrupted                   -> exit 130 SIGINT or SIGTERM during a render
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "SkinrenderError",
+    "InputError",
+    "GltfLoadError",
+    "GltfValidationError",
+    "UnsupportedFeatureError",
+    "ResourceLimitError",
+    "AnimationNotFoundError",
+    "TimelineError",
+    "OptionError",
+    "OutputExistsError",
+    "RenderError",
+    "ContextCreationError",
+    "ShaderCompileError",
+    "OutputError",
+    "Interrupted",
+]
+
+MAX_LISTED_ISSUES = 20
+
+
+class SkinrenderError(Exception):
+    """Base of every error skinrender raises on purpose."""
+
+    exit_code = 1
+
+
+class InputError(SkinrenderError):
+    """Bad input or usage: the user can fix it."""
+
+    exit_code = 2
+
+
+class GltfLoadError(InputError):
+    """The file cannot be read as glTF at all."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"{path}: {reason}")
+        self.path = path
+        self.reason = reason
+
+
+class GltfValidationError(InputError):
+    """The file parses but breaks the glTF rules skinrender relies on."""
+
+    def __init__(self, path: str, issues: list[tuple[str, str]]) -> None:
+        self.path = path
+        self.issues = list(issues)
+        shown = [f"  {where}: {what}" for where, what in self.issues[:MAX_LISTED_ISSUES]]
+        hidden = len(self.issues) - len(shown)
+        if hidden > 0:
+            shown.append(f"  ... and {hidden} more")
+        if len(self.issues) == 1:
+            where, what = self.issues[0]
+            message = f"{path}: {where}: {what}"
+        else:
+            message = f"{path}: {len(self.issues)} problems:\n" + "\n".join(shown)
+        super().__init__(message)
+
+
+class UnsupportedFeatureError(InputError):
+    """The file needs something skinrender does not implement."""
+
+
+class ResourceLimitError(InputError):
+    """The file would make skinrender allocate more than a configured limit."""
+
+
+class AnimationNotFoundError(InputError):
+    """No clip of that name or index; the message lists the clips there are."""
+
+    def __init__(self, name: str, path: str, available: list[tuple[int, str, float]]) -> None:
+        import difflib
+
+        self.name = name
+        self.available = list(available)
+        lines = [f"animation {name!r} not found in {path}."]
+        if available:
+            lines.append(f"Available animations ({len(available)}):")
+            lines += [f"    {i:<3d}{n:<24s}{d:6.2f} s" for i, n, d in available]
+            names = {n.lower(): n for _, n, _ in available}
+            close = difflib.get_close_matches(name.lower(), list(names), n=1, cutoff=0.5)
+            hint = f"Did you mean {names[close[0]]!r}? " if close else ""
+            lines.append(f"  {hint}Animations can also be selected by index: --anim '#{available[-1][0]}'")
+        else:
+            lines.append("The file has no animations.")
+        super().__init__("\n".join(lines))
+
+
+class TimelineError(InputError):
+    """A timeline spec or file that cannot be used."""
+
+
+class OptionError(InputError):
+    """An invalid option value or combination of options."""
+
+
+class OutputExistsError(InputError):
+    """Outputs exist and the user did not say whether to overwrite or skip them."""
+
+
+class RenderError(SkinrenderError):
+    """Rendering failed (context, shaders, driver)."""
+
+
+class ContextCreationError(RenderError):
+    """No OpenGL context could be created; lists each backend tried and why it failed."""
+
+    INSTALL_HINT = (
+        "Try: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri   (software rendering via llvmpipe)\n"
+        "  or: apt-get install libosmesa6   (then --backend osmesa)"
+    )
+
+    def __init__(self, attempts: list[tuple[str, str]]) -> None:
+        self.attempts = list(attempts)
+        width = max((len(b) for b, _ in attempts), default=0) + 1
+        lines = ["no OpenGL context could be created:"]
+        lines += [f"  {(b + ':'):<{width}} {reason}" for b, reason in attempts]
+        lines.append("  " + self.INSTALL_HINT)
+        super().__init__("\n".join(lines))
+
+
+class ShaderCompileError(RenderError):
+    """A shader permutation failed to compile or link."""
+
+    def __init__(self, file: str, defines: dict[str, str], log: str) -> None:
+        self.file = file
+        self.defines = dict(defines)
+        self.log = log
+        shown = ", ".join(f"{k}={v}" for k, v in sorted(defines.items())) or "no defines"
+        super().__init__(f"shader {file} ({shown}) failed to compile:\n{log.strip()}")
+
+
+class OutputError(SkinrenderError):
+    """Output could not be written."""
+
+
+class Interrupted(SkinrenderError):
+    """The render was stopped by SIGINT or SIGTERM."""
+
+    exit_code = 130

@@ -1,0 +1,90 @@
+"""What the renderer is given: plain arrays, nothing from glTF or the animation system.
+
+Meshes, materials and textures are uploaded once; each frame brings a FrameInputs with one flat
+array of matrices for the whole scene and a list of draws that point into it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TextureData:
+    """pixels : (H, W, 4) uint8, row 0 at the top. ``srgb`` is True for colour textures."""
+
+    pixels: np.ndarray
+    srgb: bool
+    wrap_s: int = 10497  # GL enums, as in glTF samplers
+    wrap_t: int = 10497
+    mag_filter: int | None = None
+    min_filter: int | None = None
+
+
+@dataclass(frozen=True)
+class MaterialData:
+    base_color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # linear
+    base_color_texture: TextureData | None = None
+    base_color_texcoord: int = 0
+    metallic: float = 0.0
+    roughness: float = 1.0
+    normal_texture: TextureData | None = None
+    normal_texcoord: int = 0
+    normal_scale: float = 1.0
+    emissive: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    alpha_mode: str = "OPAQUE"  # OPAQUE | MASK | BLEND
+    alpha_cutoff: float = 0.5
+    double_sided: bool = False
+    unlit: bool = False
+
+
+@dataclass(frozen=True)
+class MeshData:
+    """One primitive in canonical form (see gltf.asset.Primitive for shapes and dtypes).
+
+    ``joints`` index the matrices of the draw starting at Draw.matrix_offset; a mesh without
+    joints is rigid and uses the single matrix at Draw.matrix_offset as its model matrix.
+    """
+
+    positions: np.ndarray
+    indices: np.ndarray
+    material: MaterialData
+    normals: np.ndarray | None = None
+    tangents: np.ndarray | None = None
+    texcoords: tuple[np.ndarray, ...] = ()
+    colors: np.ndarray | None = None
+    joints: np.ndarray | None = None
+    weights: np.ndarray | None = None
+    morph_positions: np.ndarray | None = None
+    morph_normals: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Draw:
+    """Draw uploaded mesh ``mesh`` with the matrices from ``matrix_offset`` on.
+
+    morph_weights : (T,) float32 or None, one weight per morph target of the mesh
+    """
+
+    mesh: int
+    matrix_offset: int
+    morph_weights: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class FrameInputs:
+    """Everything one frame needs.
+
+    matrices : (M, 4, 4) float32, row-major mathematical layout (translation in [:3, 3]):
+        joint matrices (world @ inverseBind) of every skin instance, and world matrices of
+        rigid meshes, concatenated
+    view, projection : (4, 4) float32, OpenGL conventions, same layout
+    draws : the draws, in order
+    """
+
+    matrices: np.ndarray
+    view: np.ndarray
+    projection: np.ndarray
+    draws: tuple[Draw, ...]

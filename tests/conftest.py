@@ -1,0 +1,32 @@
+"""Shared fixtures. GL tests take ``gl_ctx``: skipped without GL, except in CI, where they fail."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+pytest_plugins = ["pytester"]
+
+
+@pytest.fixture(scope="session")
+def _gl_session():
+    from skinrender.errors import ContextCreationError
+    from skinrender.renderer.backends import create_context
+
+    try:
+        ctx = create_context("auto")
+    except ContextCreationError as exc:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI must have software GL (Mesa llvmpipe): {exc}")
+        pytest.skip(f"no OpenGL context: {exc}")
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture
+def gl_ctx(_gl_session):
+    """The session's GL context, checked for errors before and after each test."""
+    assert _gl_session.error == "GL_NO_ERROR"
+    yield _gl_session
+    assert _gl_session.error == "GL_NO_ERROR"
