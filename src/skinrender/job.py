@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    from skinrender.gltf import Limits
 
 Shade = Literal["lit", "unlit", "normals", "weights", "joints", "mask"]
 Backend = Literal["auto", "egl", "osmesa"]
@@ -45,7 +48,7 @@ class ImageSpec:
     width: int = 1280
     height: int = 720
     msaa: int = 4
-    background: tuple[float, float, float, float] = (0.1882, 0.1882, 0.1882, 1.0)  # sRGB "#303030"
+    background: str = "#303030"  # as given: sRGB hex, "r,g,b[,a]" or "transparent"
     shade: Shade = "lit"
     ground: bool = False
 
@@ -77,3 +80,4 @@ class RenderJob:
     skinning: Skinning = "gpu"
     quiet: bool = False
     report: str | None = None
+    limits: Limits | None = None  # resource limits for the model file (None: the defaults)

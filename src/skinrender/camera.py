@@ -1,0 +1,113 @@
+"""Cameras as matrices: OpenGL lookAt and perspective, auto framing of bounds, turntables.
+
+Matrices are (4, 4) float64 in row-major mathematical layout (translation in ``[:3, 3]``). The
+view looks down -Z of the camera; the vertical field of view is in degrees.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from skinrender.job import CameraSpec
+
+FRAMING_MARGIN = 1.08  # the model fills at most 1/1.08 of the image in its tighter direction
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """View matrices for eye/target/up of shape (..., 3); returns (..., 4, 4)."""
+    eye, target, up = (np.asarray(a, dtype=np.float64) for a in (eye, target, up))
+    forward = _normalize(target - eye)
+    right = np.cross(forward, up)
+    degenerate = np.linalg.norm(right, axis=-1, keepdims=True) < 1e-9
+    fallback = np.cross(forward, np.broadcast_to([0.0, 0.0, 1.0], forward.shape))  # looking along up
+    right = _normalize(np.where(degenerate, fallback, right))
+    true_up = np.cross(right, forward)
+    view = np.zeros(np.broadcast(eye, forward).shape[:-1] + (4, 4))
+    view[..., 0, :3], view[..., 1, :3], view[..., 2, :3] = right, true_up, -forward
+    view[..., :3, 3] = -np.einsum("...ij,...j->...i", view[..., :3, :3], eye)
+    view[..., 3, 3] = 1.0
+    return view
+
+
+def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """OpenGL perspective projection (clip z in [-w, w])."""
+    f = 1.0 / math.tan(math.radians(fov_deg) / 2.0)
+    proj = np.zeros((4, 4))
+    proj[0, 0], proj[1, 1] = f / aspect, f
+    proj[2, 2] = (far + near) / (near - far)
+    proj[2, 3] = 2.0 * far * near / (near - far)
+    proj[3, 2] = -1.0
+    return proj
+
+
+def camera_matrices(
+    spec: CameraSpec,
+    bounds: tuple[np.ndarray, np.ndarray],
+    aspect: float,
+    phases: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """View matrices (F, 4, 4) and one projection (4, 4) for the frames at ``phases``.
+
+    bounds : (lo, hi), each (3,), the world-space box the model occupies over the whole render
+    phases : (F,) float64 in [0, 1), each frame's position in the sequence (drives --turntable)
+    """
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
+    center, radius = (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6)
+    up = np.asarray(spec.up if spec.up is not None else (0.0, 1.0, 0.0), dtype=np.float64)
+    up = up / np.linalg.norm(up)
+    target = np.asarray(spec.target, dtype=np.float64) if spec.target is not None else center
+
+    turn = 2.0 * math.pi * spec.turns * np.asarray(phases) if spec.turntable else np.zeros(len(phases))
+    if spec.position is None:
+        directions = _orbit_directions(spec.azimuth, spec.elevation, turn, up)
+        # one distance for every frame: a turntable orbits at constant range and never zooms
+        distance = _fit_distance(lo, hi, target, directions, up, spec.fov, aspect).max()
+        eyes = target + directions * distance
+    else:
+        offset = np.asarray(spec.position, dtype=np.float64) - target
+        eyes = target + _rotate_about(offset, up, turn)
+
+    reach = np.linalg.norm(eyes - center, axis=-1)
+    near = max(float(np.min(reach)) - radius, radius * 1e-3) * 0.9
+    far = (float(np.max(reach)) + radius) * 1.1
+    views = look_at(eyes, np.broadcast_to(target, eyes.shape), np.broadcast_to(up, eyes.shape))
+    return views, perspective(spec.fov, aspect, near, far)
+
+
+def _orbit_directions(azimuth: float, elevation: float, turn: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Unit vectors from the target to the eye; azimuth 0 is the model's front (+Z for +Y up)."""
+    front = np.array([0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.array([0.0, -1.0, 0.0])
+    front = _normalize(front - up * np.dot(front, up))
+    side = np.cross(up, front)
+    az = math.radians(azimuth) + turn
+    el = math.radians(elevation)
+    horizontal = np.cos(az)[:, None] * front + np.sin(az)[:, None] * side
+    return math.cos(el) * horizontal + math.sin(el) * up
+
+
+def _fit_distance(lo, hi, target, directions, up, fov_deg, aspect) -> np.ndarray:
+    """The smallest eye distance (per frame) at which every corner of the box is in view."""
+    corners = np.stack(np.meshgrid(*zip(lo, hi), indexing="ij"), axis=-1).reshape(8, 3) - target
+    tan_v = math.tan(math.radians(fov_deg) / 2.0) / FRAMING_MARGIN
+    tan_h = tan_v * aspect
+    back = directions  # camera +Z axis, pointing from the target to the eye
+    right = _normalize(np.cross(up, back))
+    degenerate = np.linalg.norm(np.cross(up, back), axis=-1) < 1e-9
+    right[degenerate] = [1.0, 0.0, 0.0]
+    cam_up = np.cross(back, right)
+    x, y, z = (corners @ axis.T for axis in (right, cam_up, back))  # (8, F)
+    need = np.maximum(z + np.abs(x) / tan_h, z + np.abs(y) / tan_v)
+    return need.max(axis=0)
+
+
+def _rotate_about(v: np.ndarray, axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rodrigues rotation of one vector about a unit axis by each angle; returns (F, 3)."""
+    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    return v * c + np.cross(axis, v) * s + axis * np.dot(axis, v) * (1.0 - c)
+
+
+def _normalize(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)

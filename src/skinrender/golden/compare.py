@@ -1,0 +1,384 @@
+"""Compare two images, or two folders of frames, against thresholds.
+
+Units are 8-bit sRGB levels (0-255) throughout, so a threshold means the same
+for a PNG on disk and for an array in memory. An RGB image counts as opaque
+(alpha 255); alpha is compared like any other channel.
+
+A comparison fails when **either** test fails:
+
+- the root-mean-square difference over all pixels and channels exceeds
+  ``max_rms`` (catches a small shift everywhere: gamma, colour space, lighting);
+- more than ``max_bad_pixels`` of the pixels have a channel that differs by
+  more than ``tolerance`` (catches a small, totally wrong region that the RMS
+  of a large image hides: a moved joint, a missing finger).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from skinrender.errors import InputError, OptionError
+
+__all__ = ["Thresholds", "ImageMetrics", "DiffReport", "compare_images", "compare_paths", "load_image"]
+
+IMAGE_SUFFIXES = (".png", ".exr")
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Limits within which two images count as the same.
+
+    Parameters
+    ----------
+    tolerance : float
+        Per-channel absolute difference (0-255 levels) above which a pixel is
+        *bad*. 16 (about 6 %) absorbs what differs between llvmpipe and a GPU
+        inside a surface: lighting precision, rounding before quantisation,
+        one-level sRGB steps. A moved joint changes pixels between character
+        and background colour, far more than 16.
+    max_rms : float
+        Largest allowed RMS difference (0-255 levels) over all pixels and
+        channels. It catches a shift spread over the whole image that stays
+        below ``tolerance`` (gamma, colour space, light intensity): 4.0 fails
+        a shift of 5 levels everywhere. It must let a few silhouette pixels
+        flip between rasterisers: one flipped pixel of contrast 130 on a 64x64
+        golden already gives 130 / 64 = 2.0, so 4.0 lets about three pass.
+    max_bad_pixels : float
+        Largest allowed fraction (0-1) of bad pixels. 0.002 allows 8 flipped
+        pixels of a 64x64 golden (32 of 128x128) and fails a small region
+        that is wrong by more than ``tolerance`` but too small to move the
+        RMS (a limb moved by a pixel along its length, a wrong material on a hand).
+    """
+
+    tolerance: float = 16.0
+    max_rms: float = 4.0
+    max_bad_pixels: float = 0.002
+
+    def __post_init__(self) -> None:
+        for name in ("tolerance", "max_rms", "max_bad_pixels"):
+            value = getattr(self, name)
+            if not isinstance(value, numbers.Real) or not math.isfinite(value) or value < 0:
+                raise OptionError(f"golden threshold {name}={value!r}: must be a finite number >= 0")
+        if self.max_bad_pixels > 1:
+            raise OptionError(
+                f"golden threshold max_bad_pixels={self.max_bad_pixels!r}: it is a fraction of the pixels, "
+                f"between 0 and 1 (0.002 = 0.2 %)"
+            )
+
+
+@dataclass(frozen=True)
+class ImageMetrics:
+    """How two images differ, in 0-255 levels.
+
+    Attributes
+    ----------
+    max_abs : float
+        Largest per-channel absolute difference.
+    rms : float
+        Root-mean-square difference over all pixels and channels.
+    psnr : float
+        ``20 log10(255 / rms)`` in dB; ``inf`` when the images are identical.
+    bad_fraction : float
+        ``bad_pixels / (width * height)``.
+    bad_pixels : int
+        Pixels with at least one channel differing by more than the tolerance.
+    size : tuple of int
+        ``(width, height)``.
+    passed : bool
+        Within both ``max_rms`` and ``max_bad_pixels``.
+    """
+
+    max_abs: float
+    rms: float
+    psnr: float
+    bad_fraction: float
+    bad_pixels: int
+    size: tuple[int, int]
+    passed: bool
+
+    def to_json(self) -> dict:
+        """The metrics as JSON-ready values; ``psnr`` is ``None`` for identical images (strict JSON has no inf)."""
+        out = asdict(self)
+        out["size"] = list(self.size)
+        out["psnr"] = None if math.isinf(self.psnr) else self.psnr
+        return out
+
+    def describe(self, thresholds: Thresholds) -> str:
+        """One line: each metric beside the threshold it is checked against."""
+        psnr = "inf" if math.isinf(self.psnr) else f"{self.psnr:.1f}"
+        return (
+            f"rms {self.rms:.2f} (max {thresholds.max_rms:g}), "
+            f"bad pixels {self.bad_pixels} = {100 * self.bad_fraction:.2f}% "
+            f"(max {100 * thresholds.max_bad_pixels:g}%, tolerance {thresholds.tolerance:g}), "
+            f"max abs {self.max_abs:g}, psnr {psnr} dB"
+        )
+
+
+def _as_levels(image: np.ndarray, label: str) -> np.ndarray:
+    """Validate an image and return it as float64 0-255 levels, shape (H, W, 3|4)."""
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] not in (3, 4):
+        raise InputError(f"{label}: expected an image of shape (H, W, 3) or (H, W, 4), got {image.shape}")
+    if image.shape[0] == 0 or image.shape[1] == 0:
+        raise InputError(f"{label}: empty image of shape {image.shape}")
+    if image.dtype == np.uint8:
+        return image.astype(np.float64)
+    if np.issubdtype(image.dtype, np.floating):
+        if not np.all(np.isfinite(image)) or image.min() < 0 or image.max() > 1:
+            raise InputError(
+                f"{label}: float images must hold finite values in 0..1 "
+                f"(got {np.nanmin(image):g}..{np.nanmax(image):g}); tone-map or encode it first"
+            )
+        return image.astype(np.float64) * 255.0
+    raise InputError(f"{label}: expected uint8 or float (0..1) pixels, got {image.dtype}")
+
+
+def _with_alpha(levels: np.ndarray) -> np.ndarray:
+    if levels.shape[2] == 4:
+        return levels
+    opaque = np.full(levels.shape[:2] + (1,), 255.0)
+    return np.concatenate([levels, opaque], axis=2)
+
+
+def _size_text(image: np.ndarray) -> str:
+    return f"{image.shape[1]}x{image.shape[0]}"
+
+
+def compare_images(
+    a: np.ndarray,
+    b: np.ndarray,
+    thresholds: Thresholds = Thresholds(),
+    *,
+    labels: tuple[str, str] = ("a", "b"),
+) -> ImageMetrics:
+    """Measure how image ``b`` differs from image ``a``.
+
+    Parameters
+    ----------
+    a, b : (H, W, 3) or (H, W, 4) uint8, or float in 0..1
+        The images, top row first. RGB is compared with RGBA as opaque.
+        When both are RGB the RMS is over three channels, otherwise four.
+    thresholds : Thresholds
+        The limits that decide ``passed``.
+    labels : tuple of str
+        Names of ``a`` and ``b`` (file names) for error messages.
+
+    Returns
+    -------
+    ImageMetrics
+
+    Raises
+    ------
+    InputError
+        Not an image, or the sizes differ.
+    """
+    a_levels = _as_levels(a, labels[0])
+    b_levels = _as_levels(b, labels[1])
+    if a_levels.shape[:2] != b_levels.shape[:2]:
+        raise InputError(
+            f"size mismatch: {labels[0]} is {_size_text(a_levels)}, {labels[1]} is {_size_text(b_levels)}"
+        )
+    if a_levels.shape[2] != b_levels.shape[2]:
+        a_levels, b_levels = _with_alpha(a_levels), _with_alpha(b_levels)
+    diff = np.abs(a_levels - b_levels)
+    rms = float(np.sqrt(np.mean(diff**2)))
+    bad_pixels = int(np.count_nonzero((diff > thresholds.tolerance).any(axis=2)))
+    bad_fraction = bad_pixels / (diff.shape[0] * diff.shape[1])
+    return ImageMetrics(
+        max_abs=float(diff.max()),
+        rms=rms,
+        psnr=math.inf if rms == 0 else 20 * math.log10(255.0 / rms),
+        bad_fraction=bad_fraction,
+        bad_pixels=bad_pixels,
+        size=(diff.shape[1], diff.shape[0]),
+        passed=rms <= thresholds.max_rms and bad_fraction <= thresholds.max_bad_pixels,
+    )
+
+
+def _load_exr(path: Path) -> np.ndarray:
+    """Read an EXR as the PNG writer would encode the same render: see :func:`load_image`."""
+    import OpenEXR
+
+    from skinrender.output.colour import to_srgb8
+
+    try:
+        with OpenEXR.File(str(path)) as exr:
+            channels = {name: ch.pixels for name, ch in exr.channels().items()}
+    except Exception as exc:  # OpenEXR raises bare RuntimeError for any bad file
+        raise InputError(f"{path}: cannot read as OpenEXR ({exc})") from exc
+    if "RGBA" in channels:
+        return to_srgb8(np.asarray(channels["RGBA"], np.float64))
+    if "RGB" in channels:
+        rgb = np.asarray(channels["RGB"], np.float64)
+    elif "Y" in channels:
+        rgb = np.repeat(np.asarray(channels["Y"], np.float64)[..., None], 3, axis=2)
+    else:
+        raise InputError(f"{path}: EXR has no RGB or Y channels (it has {', '.join(sorted(channels))})")
+    opaque = np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,))], axis=2)
+    return to_srgb8(opaque)[..., :3]
+
+
+def load_image(path: str | Path) -> np.ndarray:
+    """Read a PNG (or EXR) file as 8-bit sRGB.
+
+    Grey PNGs become RGB, grey+alpha RGBA, 16-bit PNGs are rounded to 8 bits.
+    EXR files hold linear, premultiplied colour: they are encoded exactly as
+    the PNG writer encodes the same render (straight alpha, RGB clipped to
+    0..1, piecewise sRGB, rounded), so the same thresholds apply. Detail above
+    1.0 is therefore not compared.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    (H, W, 3) or (H, W, 4) uint8
+
+    Raises
+    ------
+    InputError
+        The file is missing or not a readable image.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such image file")
+    if path.suffix.lower() == ".exr":
+        return _load_exr(path)
+    import imageio.v3 as iio
+
+    try:
+        # Name the plugin: imageio's fallback search warns (vendored tifffile) on bad files.
+        pixels = iio.imread(path, plugin="pillow")
+    except Exception as exc:  # Pillow raises many unrelated types for damaged files
+        raise InputError(f"{path}: not a readable image ({exc})") from exc
+    if pixels.dtype == np.uint16:
+        pixels = np.round(pixels / 257.0).astype(np.uint8)
+    if pixels.dtype != np.uint8:
+        raise InputError(f"{path}: unsupported pixel type {pixels.dtype}; expected 8- or 16-bit PNG")
+    if pixels.ndim == 2:
+        pixels = pixels[..., None]
+    if pixels.shape[2] in (1, 2):
+        grey, alpha = pixels[..., :1], pixels[..., 1:]
+        pixels = np.concatenate([grey, grey, grey, alpha], axis=2)
+    return pixels
+
+
+@dataclass(frozen=True)
+class DiffReport:
+    """The comparison of two images or two folders of frames.
+
+    Attributes
+    ----------
+    a, b : Path
+        The expected (``a``) and actual (``b``) file or folder.
+    thresholds : Thresholds
+    metrics : dict of str to ImageMetrics
+        One entry per frame present on both sides, by file name, sorted.
+    missing : tuple of str
+        Frames in ``a`` with no counterpart in ``b``.
+    extra : tuple of str
+        Frames in ``b`` with no counterpart in ``a``.
+    """
+
+    a: Path
+    b: Path
+    thresholds: Thresholds
+    metrics: dict[str, ImageMetrics]
+    missing: tuple[str, ...] = ()
+    extra: tuple[str, ...] = ()
+
+    @property
+    def failed(self) -> tuple[str, ...]:
+        """Names of the frames present on both sides that differ beyond the thresholds."""
+        return tuple(name for name, m in self.metrics.items() if not m.passed)
+
+    @property
+    def passed(self) -> bool:
+        """Every frame within thresholds and none missing or extra."""
+        return not (self.failed or self.missing or self.extra)
+
+    def paths(self, name: str) -> tuple[Path, Path]:
+        """The two files compared under ``name`` (for drawing its diff picture)."""
+        if self.a.is_dir():
+            return self.a / name, self.b / name
+        return self.a, self.b
+
+    def to_json(self) -> dict:
+        """The report as a JSON-ready dict."""
+        return {
+            "a": str(self.a),
+            "b": str(self.b),
+            "passed": self.passed,
+            "thresholds": asdict(self.thresholds),
+            "frames": {name: m.to_json() for name, m in self.metrics.items()},
+            "failed": list(self.failed),
+            "missing": list(self.missing),
+            "extra": list(self.extra),
+        }
+
+    def format(self) -> str:
+        """Human-readable text: one line per differing, missing or extra frame, then a summary line."""
+        lines = [f"{name}: {self.metrics[name].describe(self.thresholds)}" for name in self.failed]
+        lines += [f"{name}: missing from {self.b}" for name in self.missing]
+        lines += [f"{name}: extra in {self.b} (not in {self.a})" for name in self.extra]
+        total = len(self.metrics) + len(self.missing) + len(self.extra)
+        verdict = "PASS" if self.passed else "FAIL"
+        lines.append(
+            f"{verdict}: {len(self.failed)} of {total} frames differ, {len(self.missing)} missing, "
+            f"{len(self.extra)} extra (tolerance {self.thresholds.tolerance:g}, max rms "
+            f"{self.thresholds.max_rms:g}, max bad pixels {100 * self.thresholds.max_bad_pixels:g}%)"
+        )
+        return "\n".join(lines)
+
+
+def _image_names(folder: Path) -> set[str]:
+    return {p.name for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES}
+
+
+def compare_paths(a: str | Path, b: str | Path, thresholds: Thresholds = Thresholds()) -> DiffReport:
+    """Compare two image files, or two folders of frames matched by file name.
+
+    Parameters
+    ----------
+    a, b : str or Path
+        Expected and actual: two files, or two folders of ``.png``/``.exr``
+        frames (not searched recursively). A frame on one side only is a
+        difference (``missing`` or ``extra``).
+    thresholds : Thresholds
+
+    Returns
+    -------
+    DiffReport
+
+    Raises
+    ------
+    InputError
+        A path is missing, a file is compared with a folder, both folders hold
+        no images, an image is unreadable, or two frames differ in size.
+    """
+    a, b = Path(a), Path(b)
+    for path in (a, b):
+        if not path.exists():
+            raise InputError(f"{path}: no such file or folder")
+    if a.is_dir() != b.is_dir():
+        folder, file = (a, b) if a.is_dir() else (b, a)
+        raise InputError(f"cannot compare a folder with a file: {folder} is a folder, {file} is a file")
+    if not a.is_dir():
+        metrics = {a.name: compare_images(load_image(a), load_image(b), thresholds, labels=(str(a), str(b)))}
+        return DiffReport(a, b, thresholds, metrics)
+    names_a, names_b = _image_names(a), _image_names(b)
+    if not names_a and not names_b:
+        raise InputError(f"no PNG or EXR images in {a} or in {b}")
+    metrics = {
+        name: compare_images(
+            load_image(a / name), load_image(b / name), thresholds, labels=(str(a / name), str(b / name))
+        )
+        for name in sorted(names_a & names_b)
+    }
+    return DiffReport(a, b, thresholds, metrics, tuple(sorted(names_a - names_b)), tuple(sorted(names_b - names_a)))

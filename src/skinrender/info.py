@@ -1,0 +1,78 @@
+"""`skinrender info`: what a model holds, as a dict (for --json) and as text."""
+
+from __future__ import annotations
+
+from skinrender.gltf.asset import Asset
+
+
+def describe(asset: Asset, label: str) -> dict:
+    nodes = asset.nodes
+    return {
+        "model": label,
+        "generator": asset.generator,
+        "nodes": nodes.count,
+        "animations": [
+            {
+                "index": clip.index,
+                "name": clip.name,
+                "duration": round(clip.duration, 6),
+                "channels": len(clip.channels),
+                "interpolations": sorted({c.interpolation for c in clip.channels}),
+                "paths": sorted({c.path for c in clip.channels}),
+            }
+            for clip in asset.clips
+        ],
+        "skins": [
+            {"index": i, "name": skin.name, "joints": len(skin.joints)} for i, skin in enumerate(asset.skins)
+        ],
+        "meshes": [
+            {
+                "index": i,
+                "name": mesh.name,
+                "primitives": [
+                    {
+                        "vertices": p.vertex_count,
+                        "triangles": len(p.indices) // 3,
+                        "influences": 0 if p.joints is None else p.joints.shape[1],
+                        "morph_targets": p.target_count,
+                    }
+                    for p in mesh.primitives
+                ],
+                "instances": sum(1 for inst in asset.instances if inst.mesh == i),
+            }
+            for i, mesh in enumerate(asset.meshes)
+        ],
+        "extensions": list(asset.extensions_used),
+        "warnings": list(asset.warnings),
+    }
+
+
+def format_text(info: dict) -> str:
+    lines = [f"{info['model']}" + (f"  (generator: {info['generator']})" if info["generator"] else "")]
+    anims = info["animations"]
+    lines.append(f"animations ({len(anims)}):")
+    lines += [
+        f"  {a['index']:<3d} {a['name']:<28s} {a['duration']:7.3f} s  {a['channels']:4d} channels  "
+        f"{'/'.join(a['interpolations'])}"
+        for a in anims
+    ] or ["  (none)"]
+    lines.append(f"skins ({len(info['skins'])}):")
+    lines += [f"  {s['index']:<3d} {s['name'] or '(unnamed)':<28s} {s['joints']} joints" for s in info["skins"]] or [
+        "  (none)"
+    ]
+    lines.append(f"meshes ({len(info['meshes'])}):")
+    for m in info["meshes"]:
+        prims = m["primitives"]
+        verts = sum(p["vertices"] for p in prims)
+        tris = sum(p["triangles"] for p in prims)
+        targets = max((p["morph_targets"] for p in prims), default=0)
+        extra = f", {targets} morph targets" if targets else ""
+        lines.append(
+            f"  {m['index']:<3d} {m['name'] or '(unnamed)':<28s} {len(prims)} primitive(s), {verts} vertices, "
+            f"{tris} triangles{extra}, drawn {m['instances']}x"
+        )
+    if info["extensions"]:
+        lines.append("extensions: " + ", ".join(info["extensions"]))
+    for w in info["warnings"]:
+        lines.append(f"warning: {w}")
+    return "\n".join(lines)

@@ -1,0 +1,165 @@
+"""run(job): frame times -> poses -> draw inputs -> render -> write, overlapped.
+
+Poses are computed in vectorised chunks of frames. The renderer renders frame k+1 while frame k is
+read back, and the writer encodes in its own threads (or ffmpeg's process), so memory stays
+bounded by the chunk size and the queues, whatever the frame count.
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Callable, ContextManager, Iterator, Protocol
+
+import numpy as np
+
+from skinrender import stage as staging
+from skinrender.camera import camera_matrices
+from skinrender.errors import OptionError
+from skinrender.gltf.asset import Asset
+from skinrender.job import RenderJob
+from skinrender.model import load_model, model_label, resolve_timeline, timeline_length, world_poses
+from skinrender.output import open_writer
+from skinrender.output.colour import parse_colour
+from skinrender.output.targets import parse_target, plan_outputs
+from skinrender.renderer.scene import FrameInputs
+from skinrender.timing import FramePlan, plan_frames
+
+CHUNK_FRAMES = 64  # frames posed per vectorised pass; bounds the memory held for poses
+
+
+class FrameRenderer(Protocol):
+    """What the pipeline needs from a renderer (the real one is renderer.Renderer)."""
+
+    info: dict  # backend and GL strings, for the run report
+    timings: dict  # seconds spent per stage ("render", "readback")
+
+    def upload(self, meshes) -> None: ...
+    def render_many(self, frames) -> Iterator: ...
+
+
+RendererFactory = Callable[[RenderJob, str, bool, tuple], ContextManager[FrameRenderer]]
+
+
+@dataclass
+class RunReport:
+    model: str
+    output: str
+    frames: int = 0
+    skipped: int = 0
+    seconds: float = 0.0
+    stages: dict[str, float] = field(default_factory=dict)
+    gl: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.seconds if self.seconds > 0 else 0.0
+
+    def to_json(self) -> dict:
+        return {
+            "model": self.model,
+            "output": self.output,
+            "frames": self.frames,
+            "skipped": self.skipped,
+            "seconds": round(self.seconds, 4),
+            "frames_per_second": round(self.fps, 2),
+            "stages": {k: round(v, 4) for k, v in self.stages.items()},
+            "gl": self.gl,
+        }
+
+
+def run(
+    job: RenderJob,
+    *,
+    renderer_factory: RendererFactory | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    asset: Asset | None = None,
+) -> RunReport:
+    """Render ``job``. ``progress(done, total)`` is called after each written frame.
+
+    renderer_factory(job, wants, depth, background) returns a context manager yielding a FrameRenderer; tests
+    pass a fake one so everything but GL runs without a GPU. ``asset`` skips loading (batch).
+    """
+    started = time.perf_counter()
+    if asset is None:
+        asset = load_model(job.model, job.limits)
+    timeline = resolve_timeline(asset, job.timeline)
+    target = parse_target(job.output.path)
+    plan = plan_frames(job.time, timeline_length(asset, timeline))
+    todo = plan_outputs(target, plan.indices, job.output.existing, total=plan.total)
+    report = RunReport(model_label(asset, job.model), job.output.path, skipped=len(plan.indices) - len(todo))
+    if len(todo) == 0:
+        report.seconds = time.perf_counter() - started
+        return report
+
+    background = parse_colour(job.image.background)
+    stage = staging.build_stage(asset)
+    if not stage.slots:
+        raise OptionError(f"{asset.path}: the scene has no meshes to render")
+    views, projection = _cameras(job, asset, timeline, stage, plan)
+    timings = {"sample": 0.0}
+
+    def frame_inputs() -> Iterator[FrameInputs]:
+        for chunk in np.array_split(todo, max(1, -(-len(todo) // CHUNK_FRAMES))):
+            t0 = time.perf_counter()
+            world, weights, _ = world_poses(asset, timeline, plan.time_of(chunk))
+            matrices = staging.frame_matrices(asset, stage, world)
+            draws = staging.frame_draws(asset, stage, weights)
+            timings["sample"] += time.perf_counter() - t0
+            for k, index in enumerate(chunk):
+                yield FrameInputs(matrices[k], views[index].astype(np.float32), projection, draws[k])
+
+    factory = renderer_factory or _default_renderer
+    alpha = background[3] < 1.0
+    with open_writer(
+        target, fps=plan.fps, width=job.image.width, height=job.image.height, alpha=alpha, spec=job.output
+    ) as writer:
+        with factory(job, writer.wants, job.output.exr_depth, background) as renderer:
+            renderer.upload(stage.meshes)
+            report.gl = dict(renderer.info)
+            for index, frame in zip(todo, renderer.render_many(frame_inputs())):
+                writer.write(int(index), frame.rgba, frame.depth)
+                report.frames += 1
+                if progress is not None:
+                    progress(report.frames, len(todo))
+            report.stages.update(renderer.timings)
+        writer.close()
+        report.stages["encode"] = writer.encode_seconds
+    report.stages.update(timings)
+    report.seconds = time.perf_counter() - started
+    return report
+
+
+def _cameras(job: RenderJob, asset: Asset, timeline, stage, plan: FramePlan) -> tuple[np.ndarray, np.ndarray]:
+    """Views for every frame of the full sequence, and the projection.
+
+    The auto camera frames the model's bounds over the whole sequence (not only this frame range),
+    so every chunk of a farm render sees the same camera and nothing jitters or crops.
+    """
+    all_indices = np.arange(plan.total)
+    model = staging.build_bounds_model(asset, stage)
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for chunk in np.array_split(all_indices, max(1, -(-plan.total // (4 * CHUNK_FRAMES)))):
+        world, _, _ = world_poses(asset, timeline, plan.time_of(chunk))
+        c_lo, c_hi = staging.frame_bounds(model, staging.frame_matrices(asset, stage, world))
+        lo, hi = np.minimum(lo, c_lo), np.maximum(hi, c_hi)
+    aspect = job.image.width / job.image.height
+    views, projection = camera_matrices(job.camera, (lo, hi), aspect, all_indices / plan.total)
+    return views, projection.astype(np.float32)
+
+
+@contextmanager
+def _default_renderer(job: RenderJob, wants: str, depth: bool, background) -> Iterator[FrameRenderer]:
+    from skinrender.renderer import Renderer, create_context
+
+    ctx = create_context(job.backend, job.device)
+    try:
+        image = job.image
+        with Renderer(
+            ctx, image.width, image.height, msaa=image.msaa, shade=image.shade,
+            background=background, output=wants, depth=depth,
+        ) as renderer:
+            yield renderer
+    finally:
+        ctx.release()

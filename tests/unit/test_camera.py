@@ -1,0 +1,68 @@
+import math
+
+import numpy as np
+import pytest
+
+from skinrender.camera import camera_matrices, look_at, perspective
+from skinrender.job import CameraSpec
+
+
+def project(view, proj, points):
+    h = np.c_[points, np.ones(len(points))]
+    clip = h @ (proj @ view).T
+    return clip[:, :3] / clip[:, 3:]
+
+
+def box_corners(lo, hi):
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+
+
+def test_look_at_puts_the_target_on_the_negative_z_axis():
+    view = look_at(np.array([0.0, 0.0, 5.0]), np.zeros(3), np.array([0.0, 1.0, 0.0]))
+    np.testing.assert_allclose(view @ [0, 0, 0, 1], [0, 0, -5, 1], atol=1e-12)
+    np.testing.assert_allclose(view @ [1, 0, 0, 1], [1, 0, -5, 1], atol=1e-12)  # +X stays to the right
+    np.testing.assert_allclose(view @ [0, 1, 0, 1], [0, 1, -5, 1], atol=1e-12)  # +Y stays up
+
+
+def test_perspective_maps_near_and_far_to_the_clip_range():
+    proj = perspective(90.0, 2.0, near=1.0, far=10.0)
+    for z, ndc in ((-1.0, -1.0), (-10.0, 1.0)):
+        clip = proj @ [0, 0, z, 1]
+        assert clip[2] / clip[3] == pytest.approx(ndc)
+    # at 90 degrees vertical fov, y = -z is the top edge; with aspect 2, x = -2z is the right edge
+    clip = proj @ [2, 1, -1, 1]
+    np.testing.assert_allclose(clip[:2] / clip[3], [1, 1])
+
+
+@pytest.mark.parametrize("aspect", [16 / 9, 1.0, 0.5])
+@pytest.mark.parametrize("azimuth, elevation", [(0, 0), (30, 10), (135, -20)])
+def test_auto_camera_fits_the_box_tightly(aspect, azimuth, elevation):
+    lo, hi = np.array([-0.4, 0.0, -0.2]), np.array([0.4, 1.8, 0.3])
+    views, proj = camera_matrices(CameraSpec(azimuth=azimuth, elevation=elevation), (lo, hi), aspect, np.zeros(1))
+    ndc = project(views[0], proj, box_corners(lo, hi))
+    assert np.abs(ndc[:, :2]).max() <= 1.0
+    # tight: in its limiting direction the box reaches the framing margin
+    assert np.abs(ndc[:, :2]).max() == pytest.approx(1 / 1.08, rel=1e-6)
+    assert (np.abs(ndc[:, 2]) < 1).all()  # between near and far
+
+
+def test_azimuth_zero_looks_at_the_front():
+    views, _ = camera_matrices(CameraSpec(azimuth=0, elevation=0), (-np.ones(3), np.ones(3)), 1.0, np.zeros(1))
+    eye = -views[0, :3, :3].T @ views[0, :3, 3]
+    assert eye[2] > 0 and abs(eye[0]) < 1e-9 and abs(eye[1]) < 1e-9
+
+
+def test_turntable_orbits_the_up_axis_once_at_constant_distance():
+    phases = np.arange(8) / 8
+    spec = CameraSpec(azimuth=0, elevation=0, turntable=True)
+    views, _ = camera_matrices(spec, (-np.ones(3), np.ones(3)), 1.0, phases)
+    eyes = -np.einsum("fji,fj->fi", views[:, :3, :3], views[:, :3, 3])
+    np.testing.assert_allclose(np.linalg.norm(eyes, axis=1), np.linalg.norm(eyes[0]))
+    angles = np.unwrap(np.arctan2(eyes[:, 0], eyes[:, 2]))
+    np.testing.assert_allclose(np.diff(angles), 2 * math.pi / 8)
+
+
+def test_explicit_camera_is_used_as_given():
+    spec = CameraSpec(position=(0.0, 1.0, 4.0), target=(0.0, 1.0, 0.0), fov=40)
+    views, _ = camera_matrices(spec, (-np.ones(3), np.ones(3)), 1.0, np.zeros(1))
+    np.testing.assert_allclose(views[0] @ [0, 1, 0, 1], [0, 0, -4, 1], atol=1e-12)

@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from skinrender.errors import OptionError
+from skinrender.job import TimeSpec
+from skinrender.timing import plan_frames
+
+
+def test_frames_are_start_plus_index_over_fps():
+    plan = plan_frames(TimeSpec(fps=24, start=0.5, frames=4), loop_length=2.0)
+    np.testing.assert_allclose(plan.times, [0.5, 0.5 + 1 / 24, 0.5 + 2 / 24, 0.5 + 3 / 24])
+    assert plan.total == 4
+
+
+def test_duration_rounds_to_whole_frames():
+    assert plan_frames(TimeSpec(fps=30, duration=1.01), 1.0).total == 30
+
+
+def test_one_loop_of_fox_walk_at_24_fps_is_17_frames_ending_one_step_before_the_seam():
+    # 0.708 s * 24 fps = 16.99 -> 17 frames, spaced 0.708 / 17 so that frame 17 would be t = 0.708.
+    plan = plan_frames(TimeSpec(fps=24, loops=1), loop_length=0.708)
+    assert plan.total == 17
+    step = 0.708 / 17
+    np.testing.assert_allclose(plan.times[-1] + step, 0.708)
+    np.testing.assert_allclose(np.diff(plan.times), step)
+
+
+def test_default_is_one_loop():
+    assert plan_frames(TimeSpec(fps=10), loop_length=2.0).total == 20
+
+
+def test_zero_length_clip_renders_one_frame():
+    plan = plan_frames(TimeSpec(fps=30), loop_length=0.0)
+    assert plan.total == 1
+    np.testing.assert_array_equal(plan.times, [0.0])
+
+
+def test_frame_range_is_a_chunk_of_the_full_sequence():
+    full = plan_frames(TimeSpec(fps=30, loops=2), loop_length=1.0)
+    chunk = plan_frames(TimeSpec(fps=30, loops=2, frame_range=(10, 19)), loop_length=1.0)
+    np.testing.assert_array_equal(chunk.indices, np.arange(10, 20))
+    np.testing.assert_allclose(chunk.times, full.times[10:20])
+    assert chunk.total == full.total == 60
+
+
+@pytest.mark.parametrize(
+    "spec, fragment",
+    [
+        (TimeSpec(fps=-5), "--fps -5"),
+        (TimeSpec(fps=float("nan")), "--fps"),
+        (TimeSpec(frames=0), "--frames 0"),
+        (TimeSpec(duration=-1), "--duration"),
+        (TimeSpec(loops=0), "--loops"),
+        (TimeSpec(frames=3, loops=1), "both set"),
+        (TimeSpec(frames=10, frame_range=(5, 10)), "--frame-range 5-10"),
+    ],
+)
+def test_nonsense_time_options_are_refused(spec, fragment):
+    with pytest.raises(OptionError, match=fragment):
+        plan_frames(spec, loop_length=1.0)
