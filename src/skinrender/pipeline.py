@@ -19,6 +19,7 @@ from skinrender.camera import camera_matrices
 from skinrender.errors import OptionError
 from skinrender.gltf.asset import Asset
 from skinrender.job import RenderJob
+from skinrender.anim.timeline import Timeline
 from skinrender.model import load_model, model_label, resolve_timeline, timeline_length, world_poses
 from skinrender.output import open_writer
 from skinrender.output.colour import parse_colour
@@ -82,43 +83,24 @@ def run(
     pass a fake one so everything but GL runs without a GPU. ``asset`` skips loading (batch).
     """
     started = time.perf_counter()
-    if asset is None:
-        asset = load_model(job.model, job.limits)
-    timeline = resolve_timeline(asset, job.timeline)
-    target = parse_target(job.output.path)
-    plan = plan_frames(job.time, timeline_length(asset, timeline))
-    todo = plan_outputs(target, plan.indices, job.output.existing, total=plan.total)
-    report = RunReport(model_label(asset, job.model), job.output.path, skipped=len(plan.indices) - len(todo))
+    shot = prepare(job, asset)
+    target = parse_target(job.output.path, frame_count=shot.plan.total)
+    todo = np.asarray(plan_outputs(target, shot.plan.indices, job.output.existing), dtype=np.int64)
+    report = RunReport(shot.label, job.output.path, skipped=len(shot.plan.indices) - len(todo))
     if len(todo) == 0:
         report.seconds = time.perf_counter() - started
         return report
 
-    background = parse_colour(job.image.background)
-    stage = staging.build_stage(asset)
-    if not stage.slots:
-        raise OptionError(f"{asset.path}: the scene has no meshes to render")
-    views, projection = _cameras(job, asset, timeline, stage, plan)
-    timings = {"sample": 0.0}
-
-    def frame_inputs() -> Iterator[FrameInputs]:
-        for chunk in np.array_split(todo, max(1, -(-len(todo) // CHUNK_FRAMES))):
-            t0 = time.perf_counter()
-            world, weights, _ = world_poses(asset, timeline, plan.time_of(chunk))
-            matrices = staging.frame_matrices(asset, stage, world)
-            draws = staging.frame_draws(asset, stage, weights)
-            timings["sample"] += time.perf_counter() - t0
-            for k, index in enumerate(chunk):
-                yield FrameInputs(matrices[k], views[index].astype(np.float32), projection, draws[k])
-
     factory = renderer_factory or _default_renderer
-    alpha = background[3] < 1.0
+    image = job.image
     with open_writer(
-        target, fps=plan.fps, width=job.image.width, height=job.image.height, alpha=alpha, spec=job.output
+        target, fps=shot.plan.fps, width=image.width, height=image.height, alpha=shot.background[3] < 1.0,
+        spec=job.output,
     ) as writer:
-        with factory(job, writer.wants, job.output.exr_depth, background) as renderer:
-            renderer.upload(stage.meshes)
+        with factory(job, writer.wants, job.output.exr_depth, shot.background) as renderer:
+            renderer.upload(shot.stage.meshes)
             report.gl = dict(renderer.info)
-            for index, frame in zip(todo, renderer.render_many(frame_inputs())):
+            for index, frame in zip(todo, renderer.render_many(shot.frame_inputs(todo))):
                 writer.write(int(index), frame.rgba, frame.depth)
                 report.frames += 1
                 if progress is not None:
@@ -126,9 +108,49 @@ def run(
             report.stages.update(renderer.timings)
         writer.close()
         report.stages["encode"] = writer.encode_seconds
-    report.stages.update(timings)
+    report.stages["sample"] = shot.sample_seconds
     report.seconds = time.perf_counter() - started
     return report
+
+
+@dataclass
+class Shot:
+    """A job made ready to render: the posed model's stage, frame plan and cameras."""
+
+    asset: Asset
+    label: str
+    timeline: Timeline
+    plan: FramePlan
+    stage: staging.Stage
+    views: np.ndarray  # (total, 4, 4) one view per frame of the full sequence
+    projection: np.ndarray  # (4, 4) float32
+    background: tuple[float, float, float, float]  # linear RGBA
+    sample_seconds: float = 0.0
+
+    def frame_inputs(self, indices: np.ndarray) -> Iterator[FrameInputs]:
+        """Pose the frames in vectorised chunks and yield each frame's renderer inputs."""
+        for chunk in np.array_split(indices, max(1, -(-len(indices) // CHUNK_FRAMES))):
+            t0 = time.perf_counter()
+            world, weights, _ = world_poses(self.asset, self.timeline, self.plan.time_of(chunk))
+            matrices = staging.frame_matrices(self.asset, self.stage, world)
+            draws = staging.frame_draws(self.asset, self.stage, weights)
+            self.sample_seconds += time.perf_counter() - t0
+            for k, index in enumerate(chunk):
+                yield FrameInputs(matrices[k], self.views[index].astype(np.float32), self.projection, draws[k])
+
+
+def prepare(job: RenderJob, asset: Asset | None = None) -> Shot:
+    """Load (unless given), resolve the timeline, plan the frames and place the camera."""
+    if asset is None:
+        asset = load_model(job.model, job.limits)
+    background = parse_colour(job.image.background)
+    timeline = resolve_timeline(asset, job.timeline)
+    plan = plan_frames(job.time, timeline_length(asset, timeline))
+    stage = staging.build_stage(asset)
+    if not stage.slots:
+        raise OptionError(f"{asset.path}: the scene has no meshes to render")
+    views, projection = _cameras(job, asset, timeline, stage, plan)
+    return Shot(asset, model_label(asset, job.model), timeline, plan, stage, views, projection, background)
 
 
 def _cameras(job: RenderJob, asset: Asset, timeline, stage, plan: FramePlan) -> tuple[np.ndarray, np.ndarray]:

@@ -116,10 +116,10 @@ class BoundsModel:
 
 
 def build_bounds_model(asset: Asset, stage: Stage) -> BoundsModel:
-    """A skinned vertex is a weighted average of ``M_j @ v`` over its joints, so it lies inside the
-    union of the boxes ``M_j @ box_j``, where box_j bounds the vertices joint j influences
-    (taken in the joint's space, ``inverseBind_j @ v``). Morph targets widen each vertex by its
-    largest possible offset. Joint boxes make auto framing exact to the box, with no skinning."""
+    """A skinned vertex is a weighted average of ``M_j @ v`` over its joints' matrices, so it lies
+    inside the union of the boxes ``M_j @ box_j``, where box_j bounds the bind-pose vertices that
+    joint j influences. Morph targets widen each vertex by the furthest it can move. This frames
+    the model exactly to a box over all frames without skinning any vertex."""
     lo = np.full((stage.matrix_count, 3), np.inf)
     hi = np.full((stage.matrix_count, 3), -np.inf)
     for slot in stage.slots:
@@ -128,18 +128,12 @@ def build_bounds_model(asset: Asset, stage: Stage) -> BoundsModel:
         reach = _morph_reach(mesh)
         if mesh.joints is None:
             idx = np.full(len(pos), slot.offset)
-            local = pos
         else:
-            skin = asset.skins[asset.instances[slot.instance].skin]
-            influenced = mesh.weights > 0
-            vert, k = np.nonzero(influenced)
-            joint = mesh.joints[vert, k].astype(np.int64)
-            ibm = skin.inverse_bind[joint]
-            local = np.einsum("nij,nj->ni", ibm[:, :3, :3], pos[vert]) + ibm[:, :3, 3]
-            reach = reach[vert] * np.linalg.norm(ibm[:, :3, :3], ord=2, axis=(1, 2))
-            idx = slot.offset + joint
-        np.minimum.at(lo, idx, local - reach[:, None])
-        np.maximum.at(hi, idx, local + reach[:, None])
+            vert, k = np.nonzero(mesh.weights > 0)
+            idx = slot.offset + mesh.joints[vert, k].astype(np.int64)
+            pos, reach = pos[vert], reach[vert]
+        np.minimum.at(lo, idx, pos - reach[:, None])
+        np.maximum.at(hi, idx, pos + reach[:, None])
     used = np.isfinite(lo).all(axis=1)
     lo[~used], hi[~used] = 0.0, 0.0
     corners = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(8, 3)

@@ -1,0 +1,102 @@
+"""The command line in-process: exit codes, messages, info and pose files (no GL needed)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from skinrender.cli import main
+from tests.fixtures import builders
+
+
+@pytest.fixture
+def strip(tmp_path):
+    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
+
+
+def test_help_documents_the_exit_codes(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--help"])
+    assert exit_.value.code == 0
+    assert "exit codes" in capsys.readouterr().out
+
+
+def test_info_lists_animations_with_index_and_duration(strip, capsys):
+    assert main(["info", strip]) == 0
+    out = capsys.readouterr().out
+    assert "bend" in out and "1.000 s" in out and "2 joints" in out
+
+
+def test_info_json(strip, capsys):
+    assert main(["info", strip, "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert [(a["name"], a["duration"]) for a in info["animations"]] == [("bend", 1.0)]
+    assert info["skins"][0]["joints"] == 2
+
+
+def test_unknown_animation_lists_the_clips_and_exits_2(strip, tmp_path, capsys):
+    assert main([strip, "--anim", "bnd", "--out", str(tmp_path / "f/")]) == 2
+    err = capsys.readouterr().err
+    assert "animation 'bnd' not found" in err and "bend" in err and "Did you mean 'bend'?" in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "f").exists()
+
+
+def test_corrupt_file_exits_2_without_traceback(tmp_path, capsys):
+    bad = tmp_path / "walk.glb"
+    bad.write_bytes(b"PK\x03\x04 not a model")
+    assert main(["info", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "walk.glb" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "options, fragment",
+    [
+        (["--size", "0x0"], "--size 0x0"),
+        (["--size", "big"], "--size big"),
+        (["--fps", "-5"], "--fps -5"),
+        (["--timeline", "bend@x"], "timeline"),
+        (["--out", "movie.avi"], "avi"),
+        (["--frame-range", "5-2"], "--frame-range"),
+        (["--camera", "1,2"], "--camera"),
+        (["--limit", "max_bananas=3"], "--limit"),
+    ],
+)
+def test_nonsense_options_exit_2(strip, tmp_path, capsys, options, fragment):
+    assert main([strip, "--out", str(tmp_path / "f/"), *options]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err
+
+
+def test_pose_file_keys_and_values_at_the_end_of_the_bend(strip, tmp_path):
+    out = tmp_path / "pose.npz"
+    assert main(["pose", strip, "--anim", "bend", "--time", "0.999999", "--out", str(out)]) == 0
+    pose = np.load(out)
+    # builders.two_bone_strip at t=1: root = T(1,0,0); tip joint = T(1,1,0) Rz(90) T(0,-1,0).
+    # vertex 0 (-0.5,0,0), all root: (0.5, 0, 0). vertex 4 (-0.5,2,0), all tip: (-1,-0.5)+(1,1) = (0, 0.5).
+    # vertex 2 (-0.5,1,0), half each: 0.5 (0.5, 1) + 0.5 ((0,-0.5) + (1,1)) = (0.75, 0.75).
+    positions = pose["positions/node0_prim0"]
+    assert positions.dtype == np.float32 and positions.shape == (6, 3)
+    np.testing.assert_allclose(positions[[0, 2, 4]], [[0.5, 0, 0], [0.75, 0.75, 0], [0, 0.5, 0]], atol=1e-5)
+    assert pose["nodes/node2"].shape == (4, 4) and pose["nodes/node2"].dtype == np.float64
+    meta = json.loads(str(pose["meta"]))
+    assert meta["t"] == pytest.approx(0.999999)
+    assert meta["clips"][0]["name"] == "bend" and meta["clips"][0]["weight"] == 1.0
+
+
+def test_pose_json_has_the_same_content(strip, tmp_path):
+    assert main(["pose", strip, "--time", "0.5", "--out", str(tmp_path / "p.npz")]) == 0
+    assert main(["pose", strip, "--time", "0.5", "--out", str(tmp_path / "p.json")]) == 0
+    npz, doc = np.load(tmp_path / "p.npz"), json.loads((tmp_path / "p.json").read_text())
+    np.testing.assert_allclose(np.array(doc["positions/node0_prim0"]), npz["positions/node0_prim0"])
+    assert doc["meta"]["clips"][0]["local_time"] == pytest.approx(0.5)
+
+
+def test_pose_refuses_to_overwrite(strip, tmp_path, capsys):
+    out = tmp_path / "p.json"
+    out.write_text("keep")
+    assert main(["pose", strip, "--time", "0", "--out", str(out)]) == 2
+    assert out.read_text() == "keep"
