@@ -1,0 +1,12 @@
+"""Load and validate glTF 2.0 files into an immutable :class:`~skinrender.gltf.asset.Asset`.
+
+Never imports moderngl. The one entry point is :func:`load_asset`; :class:`Limits` bounds what a
+file may make the loader read or allocate.
+"""
+
+from __future__ import annotations
+
+from skinrender.gltf.limits import Limits
+from skinrender.gltf.load import load_asset
+
+__all__ = ["Limits", "load_asset"]

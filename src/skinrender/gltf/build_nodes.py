@@ -1,0 +1,152 @@
+"""Nodes -> the sorted (parent-before-child) Nodes arrays, rest TRS and matrices, the shown scene."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skinrender.gltf.asset import Nodes, frozen_array
+from skinrender.gltf.validate import morph_target_count, node_parents
+
+__all__ = ["build_nodes", "matrix_to_trs", "quat_to_matrix", "trs_to_matrix"]
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) float64 unit quaternions (x, y, z, w) -> (..., 3, 3) rotation matrices."""
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def trs_to_matrix(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(N, 3), (N, 4), (N, 3) float64 -> (N, 4, 4) float64 local matrices T @ R @ S."""
+    m = np.zeros((len(t), 4, 4))
+    m[:, :3, :3] = quat_to_matrix(r) * s[:, None, :]
+    m[:, :3, 3] = t
+    m[:, 3, 3] = 1.0
+    return m
+
+
+def matrix_to_trs(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, 4, 4) float64 affine matrices -> translation (N, 3), rotation (N, 4) xyzw, scale (N, 3).
+
+    Scale is the length of each basis column; a mirrored matrix (negative determinant) gets a
+    negative x scale so that R stays a proper rotation. Shear is dropped.
+    """
+    t = m[:, :3, 3].copy()
+    basis = m[:, :3, :3]
+    s = np.linalg.norm(basis, axis=1)
+    s[np.linalg.det(basis) < 0, 0] *= -1
+    rot = basis / np.where(s == 0, 1.0, s)[:, None, :]
+    # Shepperd's method, vectorised: pick the largest of 4 candidates for numerical stability.
+    tr = np.trace(rot, axis1=1, axis2=2)
+    diag = np.diagonal(rot, axis1=1, axis2=2)
+    cand = np.stack([tr, diag[:, 0], diag[:, 1], diag[:, 2]], -1)
+    pick = np.argmax(cand, -1)
+    r = np.empty((len(m), 4))
+    r21, r12 = rot[:, 2, 1], rot[:, 1, 2]
+    r02, r20 = rot[:, 0, 2], rot[:, 2, 0]
+    r10, r01 = rot[:, 1, 0], rot[:, 0, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.sqrt(np.maximum(1 + 2 * np.take_along_axis(cand, pick[:, None], 1)[:, 0] - tr, 1e-300)) * 2
+        options = np.stack(
+            [
+                np.stack([(r21 - r12) / k, (r02 - r20) / k, (r10 - r01) / k, k / 4], -1),
+                np.stack([k / 4, (r01 + r10) / k, (r02 + r20) / k, (r21 - r12) / k], -1),
+                np.stack([(r01 + r10) / k, k / 4, (r12 + r21) / k, (r02 - r20) / k], -1),
+                np.stack([(r02 + r20) / k, (r12 + r21) / k, k / 4, (r10 - r01) / k], -1),
+            ],
+            1,
+        )
+    r = options[np.arange(len(m)), pick]
+    r /= np.linalg.norm(r, axis=-1, keepdims=True)
+    return t, r, s
+
+
+def build_nodes(root: dict, warnings: list[str]) -> Nodes:
+    """Sort the (validated) nodes parent-before-child and gather their rest transforms.
+
+    Sorted order is by depth, then glTF index; this is stable and evaluates level by level.
+    """
+    raw = root.get("nodes", [])
+    n = len(raw)
+    parent_gltf = np.array(node_parents(root)[0], dtype=np.int64)
+    depth = np.zeros(n, np.int64)
+    level = parent_gltf == -1
+    d = 0
+    while level.any():  # one pass per depth level
+        depth[level] = d
+        d += 1
+        level = (parent_gltf >= 0) & level[np.maximum(parent_gltf, 0)]
+    order = np.lexsort((np.arange(n), depth)).astype(np.int32)
+    sorted_index = np.empty(n, np.int32)
+    sorted_index[order] = np.arange(n, dtype=np.int32)
+
+    t = np.array([node.get("translation", [0.0, 0.0, 0.0]) for node in raw], float).reshape(n, 3)
+    r = np.array([node.get("rotation", [0.0, 0.0, 0.0, 1.0]) for node in raw], float).reshape(n, 4)
+    s = np.array([node.get("scale", [1.0, 1.0, 1.0]) for node in raw], float).reshape(n, 3)
+    norms = np.linalg.norm(r, axis=1)
+    off = np.abs(norms - 1) > 1e-3
+    for g in np.flatnonzero(off):
+        warnings.append(f"nodes[{g}].rotation: length {norms[g]:.6g}, not 1; normalised")
+    r = np.where(norms[:, None] > 0, r / np.where(norms > 0, norms, 1)[:, None], [0.0, 0.0, 0.0, 1.0])
+    matrix = trs_to_matrix(t, r, s)
+    has_matrix = np.array(["matrix" in node for node in raw], bool)
+    if has_matrix.any():
+        given = np.array([raw[g]["matrix"] for g in np.flatnonzero(has_matrix)], float).reshape(-1, 4, 4)
+        given = np.transpose(given, (0, 2, 1))  # glTF stores column-major
+        matrix[has_matrix] = given
+        t[has_matrix], r[has_matrix], s[has_matrix] = matrix_to_trs(given)
+
+    in_scene = _scene_membership(root, parent_gltf, order, depth)
+    counts = np.array([morph_target_count(root, node["mesh"]) if "mesh" in node else 0 for node in raw], np.int32)
+    counts = counts[order]
+    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32) if n else np.zeros(0, np.int32)
+    rest = []
+    for g in order:
+        node = raw[g]
+        if "mesh" in node and morph_target_count(root, node["mesh"]):
+            mesh = root["meshes"][node["mesh"]]
+            count = morph_target_count(root, node["mesh"])
+            rest.append(np.asarray(node.get("weights", mesh.get("weights", [0.0] * count)), float))
+    parent_sorted = np.where(parent_gltf[order] >= 0, sorted_index[np.maximum(parent_gltf[order], 0)], -1)
+    return Nodes(
+        names=tuple(raw[g].get("name") or f"node_{g}" for g in order),
+        parent=frozen_array(parent_sorted.astype(np.int32)),
+        depth=frozen_array(depth[order].astype(np.int32)),
+        gltf_index=frozen_array(order),
+        sorted_index=frozen_array(sorted_index),
+        translation=frozen_array(t[order]),
+        rotation=frozen_array(r[order]),
+        scale=frozen_array(s[order]),
+        matrix=frozen_array(matrix[order]),
+        has_matrix=frozen_array(has_matrix[order]),
+        in_scene=frozen_array(in_scene),
+        weight_offset=frozen_array(offsets),
+        weight_count=frozen_array(counts),
+        rest_weights=frozen_array(np.concatenate(rest) if rest else np.zeros(0)),
+    )
+
+
+def _scene_membership(root: dict, parent_gltf: np.ndarray, order: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """(N,) bool in sorted order: reachable from the roots of the default scene.
+
+    The default scene is ``scene``, else scene 0, else (no scenes) every root node.
+    """
+    n = len(parent_gltf)
+    scenes = root.get("scenes", [])
+    listed = np.zeros(n, bool)
+    if scenes:
+        listed[np.asarray(scenes[root.get("scene", 0)].get("nodes", []), dtype=np.int64)] = True
+    else:
+        listed[parent_gltf == -1] = True
+    member = listed.copy()
+    for d in range(1, int(depth.max()) + 1 if n else 0):  # one pass per depth level
+        level = depth == d
+        member[level] |= member[parent_gltf[level]]
+    return member[order]

@@ -1,0 +1,122 @@
+"""load_asset: a .glb/.gltf path -> a validated, immutable Asset.
+
+Steps, each refusing bad input with one of our errors before the next allocates anything:
+read + sniff (GltfLoadError) -> schema and structural rules (GltfValidationError, all issues at
+once) -> extensionsRequired (UnsupportedFeatureError) -> limits (ResourceLimitError) -> buffers ->
+decode and build, collecting data-dependent issues -> Asset.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from skinrender.errors import GltfLoadError, GltfValidationError
+from skinrender.gltf.accessors import AccessorReader
+from skinrender.gltf.asset import Asset, Instance, Nodes, Skin, frozen_array
+from skinrender.gltf.build_anim import build_clips
+from skinrender.gltf.build_material import build_images, build_materials
+from skinrender.gltf.build_mesh import build_meshes
+from skinrender.gltf.build_nodes import build_nodes
+from skinrender.gltf.document import Document, read_document, read_uri
+from skinrender.gltf.limits import Limits
+from skinrender.gltf.validate import check_extensions, check_limits, validate
+
+__all__ = ["load_asset"]
+
+
+def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asset:
+    """Load and validate a glTF 2.0 file (.glb, .gltf with files beside it, or embedded .gltf).
+
+    Parameters
+    ----------
+    path : the file; its format is sniffed from the first bytes, not the extension
+    limits : resource limits; ``Limits()`` when omitted
+
+    Raises
+    ------
+    GltfLoadError, GltfValidationError, UnsupportedFeatureError, ResourceLimitError
+    """
+    limits = limits or Limits()
+    doc = read_document(path, limits)
+    root = doc.json
+    issues = validate(root)
+    if issues:
+        raise GltfValidationError(doc.path, issues)
+    warnings = check_extensions(root, doc.path)
+    check_limits(root, doc.path, limits)
+    buffers = _load_buffers(doc, limits)
+    reader = AccessorReader(root, buffers, doc.path, limits)
+
+    issues: list[tuple[str, str]] = []
+    nodes = build_nodes(root, warnings)
+    skins = _build_skins(root, reader, nodes)
+    issues += [(f"skins[{s}].inverseBindMatrices", "contains values that are not finite")
+               for s, skin in enumerate(skins) if not np.isfinite(skin.inverse_bind).all()]
+    instances = _build_instances(root, nodes)
+    bound: dict[int, list[tuple[int, int]]] = {}
+    for inst in instances:
+        if inst.skin is not None:
+            bound.setdefault(inst.mesh, []).append((inst.skin, len(skins[inst.skin].joints)))
+    meshes = build_meshes(root, reader, bound, issues, warnings)
+    clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
+    if issues:
+        raise GltfValidationError(doc.path, issues)
+    return Asset(
+        path=doc.path,
+        nodes=nodes,
+        meshes=meshes,
+        skins=skins,
+        instances=instances,
+        materials=build_materials(root, warnings),
+        images=build_images(doc, buffers, limits),
+        clips=clips,
+        extensions_used=tuple(root.get("extensionsUsed", [])),
+        generator=root["asset"].get("generator", ""),
+        warnings=tuple(warnings),
+    )
+
+
+def _load_buffers(doc: Document, limits: Limits) -> list[bytes]:
+    """The bytes of every buffer: the GLB BIN chunk (buffer 0 without uri), a data: URI or a file."""
+    out = []
+    for i, buf in enumerate(doc.json.get("buffers", [])):
+        where = f"buffers[{i}]"
+        if "uri" in buf:
+            data = read_uri(doc, buf["uri"], f"{where}.uri", limits)
+        elif i == 0 and doc.bin is not None:
+            data = doc.bin
+        else:
+            raise GltfLoadError(doc.path, f"{where}: has no uri and the file has no GLB BIN chunk for it")
+        if len(data) < buf["byteLength"]:
+            raise GltfLoadError(
+                doc.path, f"{where}: byteLength is {buf['byteLength']:,} but only {len(data):,} bytes are there; "
+                "the data looks truncated"
+            )
+        out.append(data)
+    return out
+
+
+def _build_skins(root: dict, reader: AccessorReader, nodes: Nodes) -> tuple[Skin, ...]:
+    skins = []
+    for s, skin in enumerate(root.get("skins", [])):
+        joints = nodes.sorted_index[np.asarray(skin["joints"], dtype=np.int64)].astype(np.int32)
+        if "inverseBindMatrices" in skin:
+            # Column-major in the file: reshape gives the transpose of each matrix.
+            ibm = reader.read(skin["inverseBindMatrices"]).astype(np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)
+        else:
+            ibm = np.broadcast_to(np.eye(4), (len(joints), 4, 4)).copy()
+        skins.append(Skin(skin.get("name") or f"skin_{s}", frozen_array(joints), frozen_array(ibm)))
+    return tuple(skins)
+
+
+def _build_instances(root: dict, nodes: Nodes) -> tuple[Instance, ...]:
+    """One Instance per node of the shown scene that has a mesh, in sorted order."""
+    raw = root.get("nodes", [])
+    out = []
+    for i in np.flatnonzero(nodes.in_scene):
+        node = raw[nodes.gltf_index[i]]
+        if "mesh" in node:
+            out.append(Instance(int(i), node["mesh"], node.get("skin")))
+    return tuple(out)

@@ -1,0 +1,269 @@
+"""The part of the glTF 2.0 JSON schema skinrender relies on, checked field by field with JSON paths.
+
+pygltflib and json accept anything; this module is what turns ``"count": "12"`` or a missing
+``componentType`` into an issue such as ``accessors[3].componentType: required field is missing``.
+Unknown fields, ``extensions`` and ``extras`` are ignored, as the spec asks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["Issues", "check_schema"]
+
+Issues = list[tuple[str, str]]
+
+
+def _show(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+@dataclass(frozen=True)
+class Int:
+    lo: int | None = None
+    hi: int | None = None
+    enum: tuple[int, ...] | None = None
+
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, int) or isinstance(value, bool):
+            issues.append((path, f"expected an integer, got {_show(value)}"))
+        elif self.enum is not None and value not in self.enum:
+            issues.append((path, f"{value} is not one of {', '.join(map(str, self.enum))}"))
+        elif (self.lo is not None and value < self.lo) or (self.hi is not None and value > self.hi):
+            bounds = f">= {self.lo}" if self.hi is None else f"in [{self.lo}, {self.hi}]"
+            issues.append((path, f"{value} must be {bounds}"))
+
+
+@dataclass(frozen=True)
+class Num:
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+            issues.append((path, f"expected a finite number, got {_show(value)}"))
+
+
+@dataclass(frozen=True)
+class Str:
+    enum: tuple[str, ...] | None = None
+
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, str):
+            issues.append((path, f"expected a string, got {_show(value)}"))
+        elif self.enum is not None and value not in self.enum:
+            issues.append((path, f"{_show(value)} is not one of {', '.join(self.enum)}"))
+
+
+@dataclass(frozen=True)
+class Bool:
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, bool):
+            issues.append((path, f"expected true or false, got {_show(value)}"))
+
+
+@dataclass(frozen=True)
+class Ref:
+    """An index into a top-level array such as ``accessors``."""
+
+    collection: str
+
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, int) or isinstance(value, bool):
+            issues.append((path, f"expected an index into {self.collection}, got {_show(value)}"))
+            return
+        items = root.get(self.collection)
+        count = len(items) if isinstance(items, list) else 0
+        if not 0 <= value < count:
+            issues.append((path, f"index {value} out of range (the file has {count} {self.collection})"))
+
+
+@dataclass(frozen=True)
+class Arr:
+    item: object
+    length: int | None = None
+    min_len: int = 0
+
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, list):
+            issues.append((path, f"expected an array, got {_show(value)}"))
+        elif self.length is not None and len(value) != self.length:
+            issues.append((path, f"expected {self.length} items, got {len(value)}"))
+        elif len(value) < self.min_len:
+            issues.append((path, f"expected at least {self.min_len} item(s), got {len(value)}"))
+        else:
+            for i, item in enumerate(value):
+                self.item.check(item, f"{path}[{i}]", root, issues)
+
+
+@dataclass(frozen=True)
+class Map:
+    """A JSON object with free keys, e.g. ``attributes``."""
+
+    value: object
+
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, dict):
+            issues.append((path, f"expected an object, got {_show(value)}"))
+            return
+        for key, item in value.items():
+            self.value.check(item, f"{path}.{key}", root, issues)
+
+
+@dataclass(frozen=True)
+class Obj:
+    fields: dict = field(default_factory=dict)
+    required: tuple[str, ...] = ()
+
+    def check(self, value, path: str, root: dict, issues: Issues) -> None:
+        if not isinstance(value, dict):
+            issues.append((path or "(root)", f"expected an object, got {_show(value)}"))
+            return
+        prefix = f"{path}." if path else ""
+        for name in self.required:
+            if name not in value:
+                issues.append((f"{prefix}{name}", "required field is missing"))
+        for name, spec in self.fields.items():
+            if name in value:
+                spec.check(value[name], f"{prefix}{name}", root, issues)
+
+
+COMPONENT_TYPES = (5120, 5121, 5122, 5123, 5125, 5126)
+ACCESSOR_TYPES = ("SCALAR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3", "MAT4")
+NAME = {"name": Str()}
+TEXTURE_INFO = Obj({"index": Ref("textures"), "texCoord": Int(0), "scale": Num(), "strength": Num()}, ("index",))
+SPARSE = Obj(
+    {
+        "count": Int(1),
+        "indices": Obj({"bufferView": Ref("bufferViews"), "byteOffset": Int(0), "componentType": Int(enum=(5121, 5123, 5125))},
+                       ("bufferView", "componentType")),
+        "values": Obj({"bufferView": Ref("bufferViews"), "byteOffset": Int(0)}, ("bufferView",)),
+    },
+    ("count", "indices", "values"),
+)
+PRIMITIVE = Obj(
+    {
+        "attributes": Map(Ref("accessors")),
+        "indices": Ref("accessors"),
+        "material": Ref("materials"),
+        "mode": Int(enum=(0, 1, 2, 3, 4, 5, 6)),
+        "targets": Arr(Map(Ref("accessors"))),
+    },
+    ("attributes",),
+)
+PBR = Obj(
+    {
+        "baseColorFactor": Arr(Num(), 4),
+        "baseColorTexture": TEXTURE_INFO,
+        "metallicFactor": Num(),
+        "roughnessFactor": Num(),
+        "metallicRoughnessTexture": TEXTURE_INFO,
+    }
+)
+GLTF = Obj(
+    {
+        "asset": Obj({"version": Str(), "generator": Str(), "minVersion": Str()}, ("version",)),
+        "extensionsUsed": Arr(Str()),
+        "extensionsRequired": Arr(Str()),
+        "scene": Ref("scenes"),
+        "scenes": Arr(Obj({"nodes": Arr(Ref("nodes")), **NAME})),
+        "nodes": Arr(
+            Obj(
+                {
+                    "children": Arr(Ref("nodes")),
+                    "mesh": Ref("meshes"),
+                    "skin": Ref("skins"),
+                    "matrix": Arr(Num(), 16),
+                    "translation": Arr(Num(), 3),
+                    "rotation": Arr(Num(), 4),
+                    "scale": Arr(Num(), 3),
+                    "weights": Arr(Num()),
+                    **NAME,
+                }
+            )
+        ),
+        "meshes": Arr(Obj({"primitives": Arr(PRIMITIVE, min_len=1), "weights": Arr(Num()), **NAME}, ("primitives",))),
+        "skins": Arr(
+            Obj(
+                {"joints": Arr(Ref("nodes"), min_len=1), "inverseBindMatrices": Ref("accessors"),
+                 "skeleton": Ref("nodes"), **NAME},
+                ("joints",),
+            )
+        ),
+        "accessors": Arr(
+            Obj(
+                {
+                    "bufferView": Ref("bufferViews"),
+                    "byteOffset": Int(0),
+                    "componentType": Int(enum=COMPONENT_TYPES),
+                    "normalized": Bool(),
+                    "count": Int(1),
+                    "type": Str(ACCESSOR_TYPES),
+                    "sparse": SPARSE,
+                    **NAME,
+                },
+                ("componentType", "count", "type"),
+            )
+        ),
+        "bufferViews": Arr(
+            Obj(
+                {"buffer": Ref("buffers"), "byteOffset": Int(0), "byteLength": Int(1), "byteStride": Int(4, 252), **NAME},
+                ("buffer", "byteLength"),
+            )
+        ),
+        "buffers": Arr(Obj({"uri": Str(), "byteLength": Int(1), **NAME}, ("byteLength",))),
+        "images": Arr(Obj({"uri": Str(), "bufferView": Ref("bufferViews"), "mimeType": Str(), **NAME})),
+        "samplers": Arr(Obj({"magFilter": Int(), "minFilter": Int(), "wrapS": Int(), "wrapT": Int(), **NAME})),
+        "textures": Arr(Obj({"source": Ref("images"), "sampler": Ref("samplers"), **NAME})),
+        "materials": Arr(
+            Obj(
+                {
+                    "pbrMetallicRoughness": PBR,
+                    "normalTexture": TEXTURE_INFO,
+                    "occlusionTexture": TEXTURE_INFO,
+                    "emissiveTexture": TEXTURE_INFO,
+                    "emissiveFactor": Arr(Num(), 3),
+                    "alphaMode": Str(("OPAQUE", "MASK", "BLEND")),
+                    "alphaCutoff": Num(),
+                    "doubleSided": Bool(),
+                    **NAME,
+                }
+            )
+        ),
+        "animations": Arr(
+            Obj(
+                {
+                    "channels": Arr(
+                        Obj(
+                            {
+                                "sampler": Int(0),
+                                "target": Obj(
+                                    {"node": Ref("nodes"),
+                                     "path": Str(("translation", "rotation", "scale", "weights"))},
+                                    ("node", "path"),
+                                ),
+                            },
+                            ("sampler", "target"),
+                        )
+                    ),
+                    "samplers": Arr(
+                        Obj(
+                            {"input": Ref("accessors"), "output": Ref("accessors"),
+                             "interpolation": Str(("LINEAR", "STEP", "CUBICSPLINE"))},
+                            ("input", "output"),
+                        )
+                    ),
+                    **NAME,
+                },
+                ("channels", "samplers"),
+            )
+        ),
+    },
+    ("asset",),
+)
+
+
+def check_schema(root: dict) -> Issues:
+    """Return the (json_path, message) issues of the glTF object ``root``; empty when it conforms."""
+    issues: Issues = []
+    GLTF.check(root, "", root, issues)
+    return issues

@@ -1,0 +1,224 @@
+"""The glTF rules skinrender relies on, checked on the JSON before any array is decoded.
+
+``validate(root)`` returns every problem as ``(json_path, message)``; the loader raises them
+together as one GltfValidationError. Data-dependent rules (index ranges, key times) are checked
+where the data is decoded, in ``build_*``.
+"""
+
+from __future__ import annotations
+
+from skinrender.errors import UnsupportedFeatureError
+from skinrender.gltf.accessors import accessor_issues, buffer_view_issues
+from skinrender.gltf.limits import Limits, check_limit
+from skinrender.gltf.schema import Issues, check_schema
+
+__all__ = ["SUPPORTED_EXTENSIONS", "check_extensions", "check_limits", "morph_target_count", "node_parents", "validate"]
+
+# Only what skinrender implements. KHR_mesh_quantization only widens the accessor types allowed
+# for attributes, which the accessor reader decodes anyway.
+SUPPORTED_EXTENSIONS = frozenset({"KHR_materials_unlit", "KHR_mesh_quantization"})
+FLOAT = 5126
+ATTRIBUTE_TYPES = {"POSITION": ("VEC3",), "NORMAL": ("VEC3",), "TANGENT": ("VEC4",), "TEXCOORD": ("VEC2",),
+                   "COLOR": ("VEC3", "VEC4"), "JOINTS": ("VEC4",), "WEIGHTS": ("VEC4",)}
+OUTPUT_TYPES = {"translation": "VEC3", "scale": "VEC3", "rotation": "VEC4", "weights": "SCALAR"}
+
+
+def validate(root: dict) -> Issues:
+    """Return all issues of the glTF object ``root`` (schema first; the rest needs a sound schema)."""
+    issues = check_schema(root)
+    if issues:
+        return issues
+    issues += node_parents(root)[1]
+    for i in range(len(root.get("bufferViews", []))):
+        issues += buffer_view_issues(root, i)
+    for i in range(len(root.get("accessors", []))):
+        issues += accessor_issues(root, i)
+    issues += _mesh_issues(root) + _node_issues(root) + _skin_issues(root) + _animation_issues(root)
+    return issues
+
+
+def node_parents(root: dict) -> tuple[list[int], Issues]:
+    """Return (parent glTF index of each node or -1, issues: two parents, cycles, non-root scene nodes)."""
+    nodes = root.get("nodes", [])
+    parent = [-1] * len(nodes)
+    issues: Issues = []
+    for i, node in enumerate(nodes):
+        for k, child in enumerate(node.get("children", [])):
+            where = f"nodes[{i}].children[{k}]"
+            if child == i:
+                issues.append((where, f"node {i} is its own child"))
+            elif parent[child] != -1:
+                issues.append((where, f"node {child} has two parents (nodes {parent[child]} and {i})"))
+            else:
+                parent[child] = i
+    reached = [p == -1 for p in parent]
+    frontier = [i for i, root_node in enumerate(reached) if root_node]
+    while frontier:  # one pass per depth level
+        frontier = [c for i in frontier for c in nodes[i].get("children", []) if not reached[c] and parent[c] == i]
+        for c in frontier:
+            reached[c] = True
+    reported: set[int] = set()
+    for start in range(len(nodes)):
+        if reached[start] or start in reported:
+            continue
+        chain, node = [], start
+        while node not in chain and node != -1 and not reached[node]:
+            chain.append(node)
+            node = parent[node]
+        if node in chain and node not in reported:
+            cycle = chain[chain.index(node):][::-1]  # parent -> child order
+            first = cycle.index(min(cycle))
+            cycle = cycle[first:] + cycle[:first]
+            reported.update(cycle)
+            text = " -> ".join(map(str, cycle + [cycle[0]]))
+            issues.append((f"nodes[{cycle[0]}].children", f"cycle in the node hierarchy: {text}"))
+    for s, scene in enumerate(root.get("scenes", [])):
+        for k, n in enumerate(scene.get("nodes", [])):
+            if parent[n] != -1:
+                issues.append((f"scenes[{s}].nodes[{k}]", f"node {n} is not a root (its parent is node {parent[n]})"))
+    return parent, issues
+
+
+def morph_target_count(root: dict, mesh_index: int) -> int:
+    """Number of morph targets of a mesh (that of its first primitive; validate checks they agree)."""
+    return len(root["meshes"][mesh_index]["primitives"][0].get("targets", []))
+
+
+def _accessor(root: dict, index: int) -> dict:
+    return root["accessors"][index]
+
+
+def _mesh_issues(root: dict) -> Issues:
+    issues: Issues = []
+    for m, mesh in enumerate(root.get("meshes", [])):
+        targets = morph_target_count(root, m)
+        if "weights" in mesh and len(mesh["weights"]) != targets:
+            issues.append((f"meshes[{m}].weights", f"has {len(mesh['weights'])} values for {targets} morph targets"))
+        for p, prim in enumerate(mesh["primitives"]):
+            where = f"meshes[{m}].primitives[{p}]"
+            attrs = prim["attributes"]
+            if "POSITION" not in attrs:
+                issues.append((f"{where}.attributes.POSITION", "required by skinrender but missing"))
+                continue
+            count = _accessor(root, attrs["POSITION"])["count"]
+            for name, index in attrs.items():
+                acc = _accessor(root, index)
+                semantic = name.split("_")[0] if name.startswith(("TEXCOORD_", "COLOR_", "JOINTS_", "WEIGHTS_")) else name
+                allowed = ATTRIBUTE_TYPES.get(semantic)
+                if allowed and acc["type"] not in allowed:
+                    issues.append((f"{where}.attributes.{name}", f"accessors[{index}] is {acc['type']}, expected {' or '.join(allowed)}"))
+                if acc["count"] != count:
+                    issues.append((f"{where}.attributes.{name}", f"accessors[{index}] has {acc['count']} elements, POSITION has {count}"))
+                if semantic == "JOINTS" and (acc["componentType"] not in (5121, 5123) or acc.get("normalized")):
+                    issues.append((f"{where}.attributes.{name}", "joints must be unsigned 8- or 16-bit integers, not normalized"))
+                if semantic in ("WEIGHTS", "COLOR") and acc["componentType"] != FLOAT and not acc.get("normalized"):
+                    issues.append((f"{where}.attributes.{name}", "must be float or normalized 8/16-bit integers"))
+            for n in ("0", "1"):
+                if ("JOINTS_" + n in attrs) != ("WEIGHTS_" + n in attrs):
+                    issues.append((f"{where}.attributes", f"JOINTS_{n} and WEIGHTS_{n} must be given together"))
+            if "JOINTS_1" in attrs and "JOINTS_0" not in attrs:
+                issues.append((f"{where}.attributes", "JOINTS_1 without JOINTS_0"))
+            if "indices" in prim:
+                acc = _accessor(root, prim["indices"])
+                if acc["type"] != "SCALAR" or acc["componentType"] not in (5121, 5123, 5125) or acc.get("normalized"):
+                    issues.append((f"{where}.indices", f"accessors[{prim['indices']}] must be SCALAR unsigned integers"))
+            prim_targets = prim.get("targets", [])
+            if len(prim_targets) != targets:
+                issues.append((f"{where}.targets", f"has {len(prim_targets)} morph targets, primitive 0 has {targets}"))
+            for t, target in enumerate(prim_targets):
+                for name, index in target.items():
+                    acc = _accessor(root, index)
+                    if acc["count"] != count or acc["type"] != "VEC3":
+                        issues.append((f"{where}.targets[{t}].{name}", f"accessors[{index}] must be VEC3 with {count} elements"))
+    return issues
+
+
+def _node_issues(root: dict) -> Issues:
+    issues: Issues = []
+    for i, node in enumerate(root.get("nodes", [])):
+        targets = morph_target_count(root, node["mesh"]) if "mesh" in node else 0
+        if "weights" in node and len(node["weights"]) != targets:
+            issues.append((f"nodes[{i}].weights", f"has {len(node['weights'])} values for {targets} morph targets"))
+        if "skin" not in node:
+            continue
+        if "mesh" not in node:
+            issues.append((f"nodes[{i}].skin", "given on a node without a mesh"))
+            continue
+        for p, prim in enumerate(root["meshes"][node["mesh"]]["primitives"]):
+            if "JOINTS_0" not in prim["attributes"]:
+                issues.append((f"nodes[{i}].skin", f"meshes[{node['mesh']}].primitives[{p}] has no JOINTS_0/WEIGHTS_0"))
+    return issues
+
+
+def _skin_issues(root: dict) -> Issues:
+    issues: Issues = []
+    for s, skin in enumerate(root.get("skins", [])):
+        joints = skin["joints"]
+        if len(set(joints)) != len(joints):
+            issues.append((f"skins[{s}].joints", "lists a node more than once"))
+        if "inverseBindMatrices" in skin:
+            index = skin["inverseBindMatrices"]
+            acc = _accessor(root, index)
+            if acc["type"] != "MAT4" or acc["componentType"] != FLOAT:
+                issues.append((f"skins[{s}].inverseBindMatrices", f"accessors[{index}] must be MAT4 float"))
+            if acc["count"] != len(joints):
+                issues.append((f"skins[{s}].inverseBindMatrices", f"accessors[{index}] has {acc['count']} matrices for {len(joints)} joints"))
+    return issues
+
+
+def _animation_issues(root: dict) -> Issues:
+    issues: Issues = []
+    nodes = root.get("nodes", [])
+    for a, anim in enumerate(root.get("animations", [])):
+        label = f"animation {anim['name']!r}" if "name" in anim else f"animation {a}"
+        samplers = anim["samplers"]
+        for c, channel in enumerate(anim["channels"]):
+            where = f"animations[{a}].channels[{c}]"
+            s = channel["sampler"]
+            if s >= len(samplers):
+                issues.append((f"{where}.sampler", f"index {s} out of range ({label} has {len(samplers)} samplers)"))
+                continue
+            node, path = channel["target"]["node"], channel["target"]["path"]
+            sampler = samplers[s]
+            components = 1
+            if path == "weights":
+                components = morph_target_count(root, nodes[node]["mesh"]) if "mesh" in nodes[node] else 0
+                if components == 0:
+                    issues.append((f"{where}.target", f"animates weights of node {node}, which has no morph targets"))
+                    continue
+            inp, out = _accessor(root, sampler["input"]), _accessor(root, sampler["output"])
+            sampler_where = f"animations[{a}].samplers[{s}]"
+            if inp["type"] != "SCALAR" or inp["componentType"] != FLOAT:
+                issues.append((f"{sampler_where}.input", f"accessors[{sampler['input']}] must be SCALAR float"))
+            if out["type"] != OUTPUT_TYPES[path]:
+                issues.append((f"{sampler_where}.output", f"accessors[{sampler['output']}] is {out['type']}, {path} needs {OUTPUT_TYPES[path]}"))
+            cubic = sampler.get("interpolation") == "CUBICSPLINE"
+            expected = inp["count"] * (3 if cubic else 1) * components
+            if out["count"] != expected:
+                detail = f"{inp['count']} keys" + (" x 3 (CUBICSPLINE)" if cubic else "") + (f" x {components} targets" if path == "weights" else "")
+                issues.append((f"{sampler_where}.output", f"accessors[{sampler['output']}] has {out['count']} values, expected {expected} ({detail})"))
+    return issues
+
+
+def check_extensions(root: dict, path: str) -> list[str]:
+    """Raise UnsupportedFeatureError for an unsupported extensionsRequired; return warnings for extensionsUsed."""
+    for name in root.get("extensionsRequired", []):
+        if name not in SUPPORTED_EXTENSIONS:
+            raise UnsupportedFeatureError(f"{path}: requires extension {name!r}, which skinrender does not support")
+    return [f"extensionsUsed: {name!r} is not supported and is ignored"
+            for name in root.get("extensionsUsed", []) if name not in SUPPORTED_EXTENSIONS]
+
+
+def check_limits(root: dict, path: str, limits: Limits) -> None:
+    """Raise ResourceLimitError when the JSON asks for more nodes, vertices, joints or keys than allowed."""
+    check_limit(limits, "max_nodes", len(root.get("nodes", [])), path, "nodes", "nodes")
+    for m, mesh in enumerate(root.get("meshes", [])):
+        for p, prim in enumerate(mesh["primitives"]):
+            count = _accessor(root, prim["attributes"]["POSITION"])["count"]
+            check_limit(limits, "max_vertices", count, path, f"meshes[{m}].primitives[{p}]", "vertices")
+    for s, skin in enumerate(root.get("skins", [])):
+        check_limit(limits, "max_joints", len(skin["joints"]), path, f"skins[{s}].joints", "joints")
+    for a, anim in enumerate(root.get("animations", [])):
+        for s, sampler in enumerate(anim["samplers"]):
+            count = _accessor(root, sampler["input"])["count"]
+            check_limit(limits, "max_keyframes", count, path, f"animations[{a}].samplers[{s}].input", "keyframes")

@@ -1,0 +1,130 @@
+"""Fuzz the loader: mutated GLB bytes and mutated JSON fields must only ever raise SkinrenderError.
+
+Anything else (IndexError, KeyError, numpy warnings, MemoryError, ...) is a loader bug. Derandomized
+and bounded so the run is reproducible and takes a few seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+
+import pytest
+from fixtures import builders
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from skinrender.errors import SkinrenderError
+from skinrender.gltf import Limits, load_asset
+
+FUZZ = settings(max_examples=150, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+# Small limits keep a mutated count from making a valid-looking file that takes seconds to decode.
+LIMITS = Limits(max_accessor_bytes=16 * 1024**2, max_vertices=100_000, max_keyframes=100_000, max_nodes=10_000)
+
+
+def _fixture(name):
+    gltf = getattr(builders, name)()
+    return builders.as_dict(gltf), gltf.binary_blob()
+
+
+SOURCES = {name: _fixture(name) for name in ("two_bone_strip", "morph_target", "sparse_accessor", "cubic_spline", "strided_data")}
+
+
+def load_or_our_error(data: bytes, suffix: str) -> None:
+    fd, path = tempfile.mkstemp(suffix=suffix)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        load_asset(path, limits=LIMITS)
+    except SkinrenderError:
+        pass
+    finally:
+        os.unlink(path)
+
+
+def json_paths(value, prefix=()):
+    """Every (path tuple) inside a JSON value, containers included."""
+    out = [prefix]
+    if isinstance(value, dict):
+        for key, item in value.items():
+            out += json_paths(item, (*prefix, key))
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            out += json_paths(item, (*prefix, i))
+    return out
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.sampled_from([0, 1, -1, 2, 3, 7, 255, 2**31, 2**32 + 1, -(2**40), 5126, 5121, 5123, 5125])
+    | st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(["", "VEC4", "MAT4", "CUBICSPLINE", "weights", "../x", "data:,"]),
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.sampled_from(["bufferView", "count", "index", "node", "uri"]), inner, max_size=3),
+    max_leaves=8,
+)
+
+
+@FUZZ
+@given(source=st.sampled_from(sorted(SOURCES)), data=st.data())
+def test_mutated_json_fields(source, data):
+    doc, blob = SOURCES[source]
+    doc = json.loads(json.dumps(doc))
+    for _ in range(data.draw(st.integers(1, 3), label="edits")):
+        paths = [p for p in json_paths(doc) if p]
+        path = data.draw(st.sampled_from(paths), label="path")
+        parent = doc
+        for key in path[:-1]:
+            parent = parent[key]
+        if data.draw(st.booleans(), label="delete") and isinstance(parent, dict):
+            del parent[path[-1]]
+        else:
+            parent[path[-1]] = data.draw(JSON_VALUES, label="value")
+    text = json.dumps(doc).encode()  # NaN / Infinity are written as bare words, as a careless exporter would
+    load_or_our_error(builders.glb_bytes(json.loads(text), blob), ".glb")
+
+
+@FUZZ
+@given(source=st.sampled_from(sorted(SOURCES)), data=st.data())
+def test_mutated_glb_bytes(source, data):
+    doc, blob = SOURCES[source]
+    raw = bytearray(builders.glb_bytes(doc, blob))
+    for _ in range(data.draw(st.integers(1, 8), label="edits")):
+        at = data.draw(st.integers(0, len(raw) - 1), label="offset")
+        raw[at] = data.draw(st.integers(0, 255), label="byte")
+    if data.draw(st.booleans(), label="truncate"):
+        raw = raw[: data.draw(st.integers(0, len(raw)), label="length")]
+    load_or_our_error(bytes(raw), ".glb")
+
+
+@FUZZ
+@given(source=st.sampled_from(sorted(SOURCES)), data=st.data())
+def test_mutated_binary_data(source, data):
+    # Only the BIN chunk changes: the JSON stays valid, so the decoded arrays are what is fuzzed
+    # (indices, joints, key times, NaNs, zero quaternions).
+    doc, blob = SOURCES[source]
+    raw = bytearray(blob)
+    for _ in range(data.draw(st.integers(1, 16), label="edits")):
+        at = data.draw(st.integers(0, len(raw) - 4), label="offset")
+        raw[at : at + 4] = data.draw(st.sampled_from([b"\xff\xff\xff\xff", b"\0\0\0\0", b"\0\0\xc0\x7f", b"\0\0\x80\x7f",
+                                                      b"\x01\0\0\0", b"\0\0\x80\xbf", b"\x07\x07\x07\x07"]), label="word")
+    load_or_our_error(builders.glb_bytes(doc, bytes(raw)), ".glb")
+
+
+@pytest.mark.parametrize("form", ["gltf", "embedded"])
+def test_fixtures_in_every_form_survive_field_deletion(tmp_path, form):
+    # Exhaustive, not random: delete each field of the strip once, in .gltf and embedded form.
+    doc, blob = SOURCES["two_bone_strip"]
+    paths = [p for p in json_paths(doc) if p and isinstance(p[-1], str)]
+    for i, path in enumerate(paths):
+        edited = json.loads(json.dumps(doc))
+        parent = edited
+        for key in path[:-1]:
+            parent = parent[key]
+        del parent[path[-1]]
+        if path[0] == "buffers":
+            continue  # save_dict needs buffers[0] to place the data
+        try:
+            load_asset(builders.save_dict(edited, blob, tmp_path, f"d{i}", form), limits=LIMITS)
+        except SkinrenderError:
+            pass
+    assert len(paths) > 100
