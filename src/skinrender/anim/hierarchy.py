@@ -1,0 +1,69 @@
+"""Local TRS -> local matrices -> world (model-space) matrices, level by level of the hierarchy."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skinrender.anim import quat
+from skinrender.anim.pose import LocalPose
+from skinrender.gltf.asset import Nodes
+
+__all__ = ["local_matrices", "local_to_model"]
+
+
+def _check_pose(nodes: Nodes, pose: LocalPose) -> None:
+    n = nodes.count
+    for name, width in (("translation", 3), ("rotation", 4), ("scale", 3)):
+        shape = getattr(pose, name).shape
+        if len(shape) != 3 or shape[1:] != (n, width):
+            raise ValueError(f"pose {name} must have shape (F, {n}, {width}), got {shape}")
+    if pose.rotation.shape[0] != pose.translation.shape[0] or pose.scale.shape[0] != pose.translation.shape[0]:
+        raise ValueError("pose translation, rotation and scale have different frame counts")
+    if pose.animated.shape != (n,):
+        raise ValueError(f"pose animated must have shape ({n},), got {pose.animated.shape}")
+
+
+def local_matrices(nodes: Nodes, pose: LocalPose) -> np.ndarray:
+    """Local matrices ``T @ R @ S`` of every node at every frame.
+
+    Nodes whose file gave a ``matrix`` and that no clip in the pose animates keep that matrix
+    (it may hold a shear that TRS cannot express).
+
+    Parameters
+    ----------
+    nodes : Nodes
+    pose : LocalPose with F frames and N = nodes.count
+
+    Returns
+    -------
+    (F, N, 4, 4) float64, column-vector convention (translation in ``[:3, 3]``)
+    """
+    _check_pose(nodes, pose)
+    f, n = pose.translation.shape[:2]
+    local = np.empty((f, n, 4, 4))
+    linear = quat.to_matrix(pose.rotation)
+    linear *= pose.scale[..., None, :]  # R @ diag(S): scale each column
+    local[..., :3, :3] = linear
+    local[..., :3, 3] = pose.translation
+    local[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
+    fixed = np.flatnonzero(nodes.has_matrix & ~pose.animated)
+    if fixed.size:
+        local[:, fixed] = nodes.matrix[fixed]
+    return local
+
+
+def local_to_model(nodes: Nodes, pose: LocalPose) -> np.ndarray:
+    """World matrices of every node: ``world[i] = world[parent[i]] @ local[i]``.
+
+    Loops over depth levels (parents precede children in ``nodes``), never over nodes.
+
+    Returns
+    -------
+    (F, N, 4, 4) float64
+    """
+    world = local_matrices(nodes, pose)
+    depth = np.asarray(nodes.depth)
+    for level in range(1, int(depth.max(initial=0)) + 1):
+        members = np.flatnonzero(depth == level)
+        world[:, members] = world[:, nodes.parent[members]] @ world[:, members]
+    return world

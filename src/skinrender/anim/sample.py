@@ -1,0 +1,158 @@
+"""Sample animation clips into local poses, all frames in one numpy pass per channel group.
+
+Contract (DESIGN.md section 3): before a channel's first key it holds the first value, after the
+last key the last value. STEP holds the previous key (exactly at a key time: that key), LINEAR
+lerps (slerp, shortest path, for rotations), CUBICSPLINE is Hermite with the in/out tangents
+scaled by the key interval; interpolated rotations are normalised. Nodes a clip does not animate
+keep their rest TRS and morph weights.
+
+Channels are grouped by (path, interpolation, component count); one ``np.searchsorted`` per
+channel finds every frame's key, and the interpolation of a whole group is one set of array
+operations on the concatenated keys.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+
+from skinrender.anim import quat
+from skinrender.anim.pose import LocalPose
+from skinrender.gltf.asset import Channel, Clip, Nodes
+
+__all__ = ["clip_time", "sample_clip", "rest_pose"]
+
+_TRS = ("translation", "rotation", "scale")
+_WIDTH = {"translation": 3, "rotation": 4, "scale": 3}
+
+
+def clip_time(t: np.ndarray | float, duration: float) -> np.ndarray:
+    """Wrap times into one loop of a clip: ``[0, duration)``, also for negative ``t``.
+
+    Parameters
+    ----------
+    t : (...) float64, seconds
+    duration : float, the clip's max_time; 0 (a single-instant clip) maps every time to 0
+
+    Returns
+    -------
+    (...) float64, in ``[0, duration)``; never NaN
+    """
+    t = np.asarray(t, dtype=np.float64)
+    if not np.isfinite(duration) or duration < 0.0:
+        raise ValueError(f"clip duration must be finite and >= 0, got {duration}")
+    if duration == 0.0:
+        return np.zeros_like(t)
+    wrapped = np.mod(t, duration)
+    # np.mod(-1e-20, d) rounds to d itself; that instant is the loop seam, i.e. 0.
+    return np.where(wrapped >= duration, 0.0, wrapped)
+
+
+def rest_pose(nodes: Nodes, frame_count: int) -> LocalPose:
+    """The rest TRS and morph weights of every node, repeated over ``frame_count`` frames."""
+    f = int(frame_count)
+    return LocalPose(
+        translation=np.repeat(nodes.translation[None].astype(np.float64), f, axis=0),
+        rotation=np.repeat(nodes.rotation[None].astype(np.float64), f, axis=0),
+        scale=np.repeat(nodes.scale[None].astype(np.float64), f, axis=0),
+        weights=np.repeat(nodes.rest_weights[None].astype(np.float64), f, axis=0),
+        animated=np.zeros(nodes.count, dtype=bool),
+    )
+
+
+def _check_channel(channel: Channel, nodes: Nodes, where: str) -> int:
+    """Return the channel's component count C after checking it against the node table."""
+    if not 0 <= channel.node < nodes.count:
+        raise ValueError(f"{where}: node {channel.node} out of range (the asset has {nodes.count} nodes)")
+    times, values = channel.times, channel.values
+    if times.ndim != 1 or times.shape[0] == 0:
+        raise ValueError(f"{where}: times must be a non-empty (K,) array, got shape {times.shape}")
+    if times.shape[0] > 1 and not np.all(np.diff(times) > 0.0):
+        raise ValueError(f"{where}: key times must be strictly increasing")
+    if channel.path == "weights":
+        width = int(nodes.weight_count[channel.node])
+    else:
+        width = _WIDTH[channel.path]
+    cubic = channel.interpolation == "CUBICSPLINE"
+    expected = (times.shape[0], 3, width) if cubic else (times.shape[0], width)
+    if values.shape != expected:
+        raise ValueError(f"{where}: {channel.interpolation} {channel.path} values must have shape "
+                         f"{expected}, got {values.shape}")
+    return width
+
+
+def _interpolate(group: list[Channel], times: np.ndarray, path: str, interpolation: str) -> np.ndarray:
+    """Sample a group of channels that share path, interpolation and width: (F, G, C) float64."""
+    counts = np.array([c.times.shape[0] for c in group])
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    key_times = np.concatenate([c.times for c in group]).astype(np.float64)
+    key_values = np.concatenate([c.values for c in group]).astype(np.float64)
+    last = counts - 1
+    # Index of the last key <= t (side="right": exactly at a key time, that key); -1 before the first.
+    before = np.stack([np.searchsorted(c.times, times, side="right") - 1 for c in group], axis=1)
+    if interpolation == "STEP":
+        return key_values[first + np.clip(before, 0, last)]
+    lo = first + np.clip(before, 0, np.maximum(last - 1, 0))
+    hi = np.minimum(lo + 1, first + last)
+    t0, t1 = key_times[lo], key_times[hi]
+    span = t1 - t0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        alpha = np.where(span > 0.0, np.clip((times[:, None] - t0) / span, 0.0, 1.0), 0.0)
+    if interpolation == "LINEAR":
+        a, b = key_values[lo], key_values[hi]
+        if path == "rotation":
+            return quat.slerp(a, b, alpha)
+        s = alpha[..., None]
+        a *= 1.0 - s  # (1 - s) * a + s * b in place: a and b are fresh gathers
+        b *= s
+        a += b
+        return a
+    # CUBICSPLINE: values are [in-tangent, value, out-tangent]; tangents are per second.
+    s = alpha[..., None]
+    s2, s3 = s * s, s * s * s
+    dt = span[..., None]
+    p0, m0 = key_values[lo, 1], key_values[lo, 2] * dt
+    p1, m1 = key_values[hi, 1], key_values[hi, 0] * dt
+    out = ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0
+           + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1)
+    return quat.normalize(out) if path == "rotation" else out
+
+
+def sample_clip(clip: Clip, nodes: Nodes, local_times: np.ndarray) -> LocalPose:
+    """Local pose of every node at each clip-local time.
+
+    Parameters
+    ----------
+    clip : Clip, channels target sorted node indices
+    nodes : Nodes, supplies the rest TRS and morph weights of unanimated properties
+    local_times : (F,) float64, clip-local seconds (see `clip_time`); not wrapped here
+
+    Returns
+    -------
+    LocalPose
+        translation (F, N, 3), rotation (F, N, 4), scale (F, N, 3), weights (F, W), all float64;
+        ``animated`` marks nodes with a translation, rotation or scale channel.
+    """
+    times = np.asarray(local_times, dtype=np.float64)
+    if times.ndim != 1:
+        raise ValueError(f"local_times must have shape (F,), got {times.shape}")
+    if not np.all(np.isfinite(times)):
+        raise ValueError(f"clip {clip.name!r}: local_times contain NaN or infinity")
+    groups: dict[tuple[str, str, int], list[Channel]] = defaultdict(list)
+    for i, channel in enumerate(clip.channels):
+        width = _check_channel(channel, nodes, f"clip {clip.name!r} channel {i}")
+        groups[(channel.path, channel.interpolation, width)].append(channel)
+
+    pose = rest_pose(nodes, times.shape[0])
+    targets = {"translation": pose.translation, "rotation": pose.rotation, "scale": pose.scale}
+    for (path, interpolation, width), group in groups.items():
+        values = _interpolate(group, times, path, interpolation)  # (F, G, C)
+        node = np.array([c.node for c in group])
+        if path in targets:
+            targets[path][:, node] = values
+            pose.animated[node] = True
+        elif width > 0:
+            columns = nodes.weight_offset[node][:, None] + np.arange(width)
+            pose.weights[:, columns] = values
+    return pose

@@ -1,0 +1,121 @@
+"""One uploaded mesh: its vertex and index buffers, morph texture and vertex arrays (GL half)."""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from skinrender.renderer.packing import ATTRIBUTE_FORMATS, joint_influences, morph_to_texture_data, pack_vertex_data
+from skinrender.renderer.scene import MeshData, TextureData
+
+_CLAMP_TO_EDGE = 33071
+_NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR
+
+
+def data_texture(ctx: moderngl.Context, texels: np.ndarray, components: int) -> moderngl.Texture:
+    """A float32 texture read with texelFetch only: no filtering, no mipmaps."""
+    height, width = texels.shape[:2]
+    texture = ctx.texture((width, height), components, np.ascontiguousarray(texels).tobytes(), dtype="f4")
+    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    return texture
+
+
+class GrowingDataTexture:
+    """A float data texture rewritten every frame; reallocated only when the data outgrows it.
+
+    Data narrower than ``width`` must fit in one row, so the shader's wrap at the texture width
+    and the layout of the data agree.
+    """
+
+    def __init__(self, ctx: moderngl.Context, components: int, width: int) -> None:
+        self._ctx = ctx
+        self._components = components
+        self._width = width
+        self.texture: moderngl.Texture | None = None
+
+    def write(self, texels: np.ndarray) -> None:
+        """texels : (H, W, components) float32 with W == width, or H == 1 and W <= width."""
+        height, width = texels.shape[:2]
+        if height > 1 and width != self._width:
+            raise ValueError(f"{height} rows of {width} texels; rows must be {self._width} wide")
+        texture = self.texture
+        if texture is None or texture.height < height:
+            if texture is not None:
+                texture.release()
+            self.texture = texture = self._ctx.texture((self._width, height), self._components, dtype="f4")
+            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        texture.write(np.ascontiguousarray(texels, dtype=np.float32).tobytes(), viewport=(0, 0, width, height))
+
+    def release(self) -> None:
+        if self.texture is not None:
+            self.texture.release()
+            self.texture = None
+
+
+def image_texture(ctx: moderngl.Context, data: TextureData) -> moderngl.Texture:
+    """A material texture: SRGB8_ALPHA8 for colour (sampling decodes to linear), RGBA8 otherwise.
+
+    Rows are uploaded top row first, so texture coordinate v = 0 is the image's top row, as glTF
+    defines it. MIRRORED_REPEAT is drawn as REPEAT (moderngl textures offer repeat or clamp).
+    """
+    pixels = np.ascontiguousarray(data.pixels, dtype=np.uint8)
+    if pixels.ndim != 3 or pixels.shape[2] != 4:
+        raise ValueError(f"texture pixels must be (H, W, 4) uint8, got {pixels.shape}")
+    height, width = pixels.shape[:2]
+    internal_format = 0x8C43 if data.srgb else 0x8058  # GL_SRGB8_ALPHA8, GL_RGBA8
+    texture = ctx.texture((width, height), 4, pixels.tobytes(), internal_format=internal_format)
+    texture.repeat_x = data.wrap_s != _CLAMP_TO_EDGE
+    texture.repeat_y = data.wrap_t != _CLAMP_TO_EDGE
+    magnify = moderngl.NEAREST if data.mag_filter == 9728 else moderngl.LINEAR
+    if data.min_filter in (9728, 9729):  # NEAREST, LINEAR: no mipmaps
+        minify = data.min_filter
+    else:
+        texture.build_mipmaps()
+        nearest = data.min_filter in _NEAREST_FILTERS
+        minify = moderngl.NEAREST_MIPMAP_LINEAR if nearest else moderngl.LINEAR_MIPMAP_LINEAR
+    texture.filter = (minify, magnify)
+    return texture
+
+
+class GpuMesh:
+    """Buffers of one MeshData; vertex arrays are built per program on first use."""
+
+    def __init__(self, ctx: moderngl.Context, mesh: MeshData, row_width: int) -> None:
+        self.mesh = mesh
+        self.vertex_count = int(len(mesh.positions))
+        self.index_count = int(len(mesh.indices))
+        self.target_count = 0 if mesh.morph_positions is None else int(mesh.morph_positions.shape[0])
+        # Matrices this mesh reads from its draw's offset on: 1 (rigid) or the highest joint + 1.
+        self.matrices_needed = int(mesh.joints.max()) + 1 if joint_influences(mesh) and mesh.joints.size else 1
+        self._ctx = ctx
+        self._buffers = {
+            name: ctx.buffer(array.tobytes()) for name, array in pack_vertex_data(mesh).items()
+        }
+        indices = np.ascontiguousarray(mesh.indices, dtype=np.uint32)
+        self._indices = ctx.buffer(indices.tobytes())
+        morph = morph_to_texture_data(mesh, row_width)
+        self.morph_texture = None if morph is None else data_texture(ctx, morph, 4)
+        self._vertex_arrays: dict[tuple[int, bool], moderngl.VertexArray] = {}
+
+    def vertex_array(self, program: moderngl.Program, indexed: bool = True) -> moderngl.VertexArray:
+        """The vertex array binding this mesh's buffers to ``program``'s attributes."""
+        key = (program.glo, indexed)
+        vao = self._vertex_arrays.get(key)
+        if vao is None:
+            content = [
+                (buffer, ATTRIBUTE_FORMATS[name], name) for name, buffer in self._buffers.items() if name in program
+            ]
+            index_buffer = self._indices if indexed else None
+            vao = self._ctx.vertex_array(program, content, index_buffer=index_buffer, index_element_size=4)
+            self._vertex_arrays[key] = vao
+        return vao
+
+    def release(self) -> None:
+        for vao in self._vertex_arrays.values():
+            vao.release()
+        for buffer in self._buffers.values():
+            buffer.release()
+        self._indices.release()
+        if self.morph_texture is not None:
+            self.morph_texture.release()
+        self._vertex_arrays.clear()

@@ -1,0 +1,324 @@
+"""Renderer: uploads meshes once, then skins on the GPU, shades and reads back frame after frame."""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from skinrender.errors import OptionError
+from skinrender.renderer.gpu_mesh import GpuMesh, GrowingDataTexture, image_texture
+from skinrender.renderer.packing import (
+    SHADE_MODES,
+    check_frame,
+    mesh_defines,
+    morph_weight_layout,
+    palette_to_texture_data,
+    premultiplied,
+    texel_rows,
+)
+from skinrender.renderer.scene import Draw, FrameInputs, MeshData, TextureData
+from skinrender.renderer.shaders import ProgramCache
+from skinrender.renderer.targets import RenderTargets
+
+PALETTE_ROW_WIDTH = 1024  # texels per row of the per-frame textures: 256 matrices
+DATA_ROW_WIDTH = 4096  # texels per row of per-mesh morph textures
+READBACK_RING = 3  # pixel-pack buffers in flight in render_many
+VERTEX_STAGE = "skinned.vert"
+FRAGMENT_STAGE = "shaded.frag"
+
+# Texture units.
+_MATRICES, _MORPH_WEIGHTS, _MORPH_DELTAS, _BASE_COLOR, _NORMAL = range(5)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One rendered image, row 0 at the top.
+
+    rgba : (H, W, 4) uint8 sRGB with straight alpha (output "srgb8"), or float32 linear
+        premultiplied (output "linear")
+    depth : (H, W) float32 distance along the view axis, inf where nothing was drawn; or None
+    """
+
+    rgba: np.ndarray
+    depth: np.ndarray | None = None
+
+
+class Renderer:
+    """Offscreen renderer owning every GL resource it creates; use it as a context manager.
+
+    Parameters
+    ----------
+    ctx : a context from :func:`skinrender.renderer.backends.create_context`
+    width, height : image size in pixels
+    msaa : samples per pixel, 0 (off), 2, 4 or 8 (as far as the driver allows)
+    shade : "lit", "unlit", "normals", "weights", "joints" or "mask"
+    background : linear straight-alpha RGBA; "mask" always uses transparent black
+    output : "srgb8" (uint8, straight alpha) or "linear" (float32, premultiplied)
+    depth : also return the view-axis distance of each pixel
+    """
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        width: int,
+        height: int,
+        *,
+        msaa: int = 4,
+        shade: str = "lit",
+        background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),
+        output: str = "srgb8",
+        depth: bool = False,
+    ) -> None:
+        if shade not in SHADE_MODES:
+            raise OptionError(f"--shade {shade!r}: expected one of {', '.join(SHADE_MODES)}")
+        limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+        if not (0 < width <= limit and 0 < height <= limit):
+            raise OptionError(f"--size {width}x{height}: each side must be 1 to {limit} pixels on this driver")
+        self.size = (int(width), int(height))
+        self.shade = shade
+        self.clear_color = (0.0, 0.0, 0.0, 0.0) if shade == "mask" else premultiplied(background)
+        self._ctx = ctx
+        self._programs = ProgramCache(ctx)
+        self._bound_programs: set[int] = set()
+        self._meshes: list[GpuMesh] = []
+        self._textures: dict[int, tuple[TextureData, moderngl.Texture]] = {}
+        self._palette = GrowingDataTexture(ctx, 4, PALETTE_ROW_WIDTH)
+        self._morph_weights = GrowingDataTexture(ctx, 1, PALETTE_ROW_WIDTH)
+        self._ring: list[tuple[moderngl.Buffer, moderngl.Buffer | None]] = []
+        self._feedback: moderngl.Buffer | None = None
+        self._targets = RenderTargets(ctx, self._programs, self.size, msaa, output, depth)
+        try:
+            for _ in range(READBACK_RING):
+                color = ctx.buffer(reserve=self._targets.color_bytes)
+                self._ring.append((color, ctx.buffer(reserve=self._targets.depth_bytes) if depth else None))
+        except Exception:
+            self.release()
+            raise
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.release()
+
+    def release(self) -> None:
+        """Free every GL object this renderer created (safe to call twice)."""
+        # Unbind our framebuffers first: moderngl re-binds the last used one when it creates the
+        # next framebuffer, which is an error once that one is deleted.
+        self._ctx.detect_framebuffer(0).use()
+        for mesh in self._meshes:
+            mesh.release()
+        for _, texture in self._textures.values():
+            texture.release()
+        for color, depth in self._ring:
+            color.release()
+            if depth is not None:
+                depth.release()
+        if self._feedback is not None:
+            self._feedback.release()
+        self._palette.release()
+        self._morph_weights.release()
+        self._targets.release()
+        self._programs.release()
+        self._meshes, self._textures, self._ring, self._feedback = [], {}, [], None
+
+    # -- upload -----------------------------------------------------------------------------------
+
+    def upload(self, meshes: Sequence[MeshData]) -> None:
+        """Upload meshes (appended: Draw.mesh is the position over all upload calls)."""
+        for mesh in meshes:
+            gpu_mesh = GpuMesh(self._ctx, mesh, min(DATA_ROW_WIDTH, int(self._ctx.info["GL_MAX_TEXTURE_SIZE"])))
+            self._meshes.append(gpu_mesh)
+            material = mesh.material
+            for texture in (material.base_color_texture, material.normal_texture):
+                if texture is not None and id(texture) not in self._textures:
+                    self._textures[id(texture)] = (texture, image_texture(self._ctx, texture))
+            # Compile now, so shader errors surface at upload rather than mid-render.
+            self._program(mesh)
+
+    def _program(self, mesh: MeshData) -> moderngl.Program:
+        program = self._programs.get(VERTEX_STAGE, FRAGMENT_STAGE, mesh_defines(mesh, self.shade))
+        self._bind_sampler_units(program)
+        return program
+
+    def _bind_sampler_units(self, program: moderngl.Program) -> None:
+        """Point a program's samplers at their fixed texture units, once per program."""
+        if program.glo in self._bound_programs:
+            return
+        self._bound_programs.add(program.glo)
+        for name, unit in (
+            ("u_matrices", _MATRICES),
+            ("u_morph_weights", _MORPH_WEIGHTS),
+            ("u_morph_deltas", _MORPH_DELTAS),
+            ("u_base_color_texture", _BASE_COLOR),
+            ("u_normal_texture", _NORMAL),
+        ):
+            _set(program, name, unit)
+
+    # -- per frame ----------------------------------------------------------------------------------
+
+    def _upload_frame(self, frame: FrameInputs, draws: Sequence[Draw]) -> list[int]:
+        """Write this frame's matrices and morph weights into their textures; weight offsets per draw."""
+        check_frame(frame, draws, [m.matrices_needed for m in self._meshes], [m.target_count for m in self._meshes])
+        self._palette.write(palette_to_texture_data(frame.matrices, PALETTE_ROW_WIDTH))
+        weights, offsets = morph_weight_layout(draws, [m.target_count for m in self._meshes])
+        width, height = texel_rows(len(weights), PALETTE_ROW_WIDTH)
+        padded = np.zeros(width * height, dtype=np.float32)
+        padded[: len(weights)] = weights
+        self._morph_weights.write(padded.reshape(height, width, 1))
+        self._palette.texture.use(location=_MATRICES)
+        self._morph_weights.texture.use(location=_MORPH_WEIGHTS)
+        return offsets
+
+    def _set_draw_uniforms(self, program: moderngl.Program, mesh: GpuMesh, draw: Draw, weight_offset: int) -> None:
+        _set(program, "u_matrix_offset", draw.matrix_offset)
+        if mesh.morph_texture is not None:
+            mesh.morph_texture.use(location=_MORPH_DELTAS)
+            _set(program, "u_morph_weight_offset", weight_offset)
+            _set(program, "u_morph_target_count", mesh.target_count if draw.morph_weights is not None else 0)
+            _set(program, "u_vertex_count", mesh.vertex_count)
+
+    def _render(self, frame: FrameInputs) -> None:
+        ctx = self._ctx
+        offsets = self._upload_frame(frame, frame.draws)
+        view = np.ascontiguousarray(np.asarray(frame.view, dtype=np.float32).T).tobytes()
+        projection = np.ascontiguousarray(np.asarray(frame.projection, dtype=np.float32).T).tobytes()
+        scene = self._targets.scene
+        scene.use()
+        ctx.viewport = (0, 0, *self.size)
+        scene.clear(*self.clear_color, depth=1.0)
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<"
+        ctx.front_face = "ccw"
+        ctx.cull_face = "back"
+        # Opaque and masked first; blended after them (premultiplied "over"), without depth writes.
+        blend_last = [self._meshes[d.mesh].mesh.material.alpha_mode == "BLEND" for d in frame.draws]
+        order = sorted(range(len(frame.draws)), key=blend_last.__getitem__)
+        for i in order:
+            draw = frame.draws[i]
+            mesh = self._meshes[draw.mesh]
+            material = mesh.mesh.material
+            blended = material.alpha_mode == "BLEND"
+            program = self._program(mesh.mesh)
+            _set_matrix(program, "u_view", view)
+            _set_matrix(program, "u_projection", projection)
+            self._set_draw_uniforms(program, mesh, draw, offsets[i])
+            self._set_material(program, mesh.mesh)
+            if material.double_sided:
+                ctx.disable(moderngl.CULL_FACE)
+            else:
+                ctx.enable(moderngl.CULL_FACE)
+            if blended:
+                ctx.enable(moderngl.BLEND)
+                ctx.blend_func = (moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
+                scene.depth_mask = False
+            else:
+                ctx.disable(moderngl.BLEND)
+                scene.depth_mask = True
+            mesh.vertex_array(program).render(moderngl.TRIANGLES, vertices=mesh.index_count)
+        scene.depth_mask = True
+        self._targets.finish(frame.projection)
+        _restore_default_state(ctx)
+
+    def _set_material(self, program: moderngl.Program, mesh: MeshData) -> None:
+        material = mesh.material
+        _set(program, "u_base_color", tuple(float(c) for c in material.base_color))
+        _set(program, "u_metallic", float(material.metallic))
+        _set(program, "u_roughness", float(material.roughness))
+        _set(program, "u_emissive", tuple(float(c) for c in material.emissive))
+        _set(program, "u_alpha_cutoff", float(material.alpha_cutoff))
+        _set(program, "u_normal_scale", float(material.normal_scale))
+        for texture, unit in ((material.base_color_texture, _BASE_COLOR), (material.normal_texture, _NORMAL)):
+            if texture is not None:
+                self._textures[id(texture)][1].use(location=unit)
+
+    def _collect(self, slot: tuple[moderngl.Buffer, moderngl.Buffer | None]) -> Frame:
+        width, height = self.size
+        color, depth = slot
+        rgba = np.empty((height, width, 4), dtype=np.uint8 if self._targets.output == "srgb8" else np.float32)
+        color.read_into(rgba)
+        distance = None
+        if depth is not None:
+            distance = np.empty((height, width), dtype=np.float32)
+            depth.read_into(distance)
+        return Frame(rgba, distance)
+
+    def draw(self, frame: FrameInputs) -> Frame:
+        """Render one frame and read it back (synchronous)."""
+        return next(self.render_many([frame]))
+
+    def render_many(self, frames: Iterable[FrameInputs]) -> Iterator[Frame]:
+        """Render frames in order, reading frame k back while frame k+1 is being rendered.
+
+        The readback of each frame goes to its own pixel-pack buffer of a small ring, so the
+        only stall is the copy out of the buffer one frame later.
+        """
+        pending: deque[tuple[moderngl.Buffer, moderngl.Buffer | None]] = deque()
+        for index, frame in enumerate(frames):
+            self._render(frame)
+            slot = self._ring[index % len(self._ring)]
+            self._targets.read_into(*slot)
+            pending.append(slot)
+            if len(pending) > 1:
+                yield self._collect(pending.popleft())
+        while pending:
+            yield self._collect(pending.popleft())
+
+    def skin_positions(self, mesh: int, frame: FrameInputs, draw: Draw) -> np.ndarray:
+        """World positions of uploaded mesh ``mesh`` as the vertex stage computes them.
+
+        Runs the same vertex shader (same skinning include, same defines) as rendering, with
+        transform feedback of ``v_world_position``, in the mesh's own vertex order.
+
+        Returns
+        -------
+        (V, 3) float32
+        """
+        return self._transform_feedback(mesh, frame, draw, "v_world_position")
+
+    def _transform_feedback(self, mesh: int, frame: FrameInputs, draw: Draw, varying: str) -> np.ndarray:
+        """(V, 3) float32 values of vec3 output ``varying`` of the vertex stage, per vertex."""
+        if not 0 <= mesh < len(self._meshes):
+            raise ValueError(f"mesh {mesh} not uploaded ({len(self._meshes)} meshes)")
+        draw = Draw(mesh, draw.matrix_offset, draw.morph_weights)
+        gpu_mesh = self._meshes[mesh]
+        offsets = self._upload_frame(frame, (draw,))
+        program = self._programs.get(VERTEX_STAGE, None, mesh_defines(gpu_mesh.mesh, self.shade), varyings=(varying,))
+        self._bind_sampler_units(program)
+        self._set_draw_uniforms(program, gpu_mesh, draw, offsets[0])
+        size = gpu_mesh.vertex_count * 12
+        if self._feedback is None or self._feedback.size < size:
+            if self._feedback is not None:
+                self._feedback.release()
+            self._feedback = self._ctx.buffer(reserve=size)
+        self._targets.scene.use()  # a draw needs a complete framebuffer, even with rasterisation off
+        gpu_mesh.vertex_array(program, indexed=False).transform(
+            self._feedback, mode=moderngl.POINTS, vertices=gpu_mesh.vertex_count
+        )
+        positions = np.empty((gpu_mesh.vertex_count, 3), dtype=np.float32)
+        self._feedback.read_into(positions, size=size)
+        return positions
+
+
+def _set(program: moderngl.Program, name: str, value) -> None:
+    """Set a uniform if the compiler kept it (unused uniforms are optimised away)."""
+    member = program.get(name, None)
+    if member is not None:
+        member.value = value
+
+
+def _set_matrix(program: moderngl.Program, name: str, column_major: bytes) -> None:
+    member = program.get(name, None)
+    if member is not None:
+        member.write(column_major)
+
+
+def _restore_default_state(ctx: moderngl.Context) -> None:
+    """Leave the context as GL defaults have it: no tests, no blending, default blend function."""
+    ctx.enable_only(moderngl.NOTHING)
+    ctx.blend_func = (moderngl.ONE, moderngl.ZERO)
+    ctx.depth_func = "<"

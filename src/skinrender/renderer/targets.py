@@ -1,0 +1,109 @@
+"""Framebuffers of one Renderer: the (multisampled) scene target and the output pass.
+
+    scene (RGBA16F linear premultiplied + depth; multisample textures when msaa > 0)
+      --encode.frag (MSAA resolve, row flip, sRGB8 straight alpha or linear RGBA32F, view distance)-->
+    output, read back rows top first, in the caller's dtype, at the final byte size.
+
+The resolve happens in the output pass rather than with ctx.copy_framebuffer: on llvmpipe a
+1280x720 4x RGBA16F resolve blit alone takes about 13 ms (20 ms with depth), most of a 60 frames/s
+budget, while averaging the samples in the pass that must run anyway costs a fraction of that.
+"""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from skinrender.errors import OptionError
+from skinrender.renderer.shaders import ProgramCache
+
+OUTPUTS = ("srgb8", "linear")
+SCENE_DTYPE = "f2"  # half float keeps linear values above 1 for EXR
+_GL_SRGB8_ALPHA8 = 0x8C43
+_GL_FRAMEBUFFER_SRGB = 0x8DB9
+
+
+class RenderTargets:
+    """Owns every framebuffer, renderbuffer and texture of the image pipeline."""
+
+    def __init__(
+        self, ctx: moderngl.Context, programs: ProgramCache, size: tuple[int, int], msaa: int, output: str, depth: bool
+    ) -> None:
+        if output not in OUTPUTS:
+            raise OptionError(f"output must be one of {', '.join(OUTPUTS)}, got {output!r}")
+        if msaa not in (0, 2, 4, 8):
+            raise OptionError(f"--msaa {msaa}: expected 0, 2, 4 or 8")
+        if msaa > ctx.max_samples:
+            raise OptionError(f"--msaa {msaa}: this OpenGL driver supports at most {ctx.max_samples} samples")
+        self.size = size
+        self.output = output
+        self.depth = depth
+        self._ctx = ctx
+        self._owned: list = []
+        own = self._own
+        self.scene_color = own(ctx.texture(size, 4, samples=msaa, dtype=SCENE_DTYPE))
+        self.scene_depth = own(ctx.depth_texture(size, samples=msaa))
+        if not msaa:
+            for texture in (self.scene_color, self.scene_depth):
+                texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.scene = own(ctx.framebuffer([self.scene_color], self.scene_depth))
+        self.color_dtype = "f1" if output == "srgb8" else "f4"
+        if output == "srgb8":
+            color = ctx.texture(size, 4, internal_format=_GL_SRGB8_ALPHA8)
+        else:
+            color = ctx.texture(size, 4, dtype="f4")
+        attachments = [own(color)]
+        if depth:
+            attachments.append(own(ctx.texture(size, 1, dtype="f4")))
+        self._output = own(ctx.framebuffer(attachments))
+        defines: dict[str, object] = {"SAMPLES": msaa}
+        if output == "srgb8":
+            defines["ENCODE_SRGB"] = None
+        if depth:
+            defines["OUTPUT_DEPTH"] = None
+        self._encode = programs.get("fullscreen.vert", "encode.frag", defines)
+        self._encode["u_color"].value = 0
+        if depth:
+            self._encode["u_depth"].value = 1
+        self._triangle = own(ctx.vertex_array(self._encode, []))
+
+    def _own(self, resource):
+        self._owned.append(resource)
+        return resource
+
+    @property
+    def color_bytes(self) -> int:
+        width, height = self.size
+        return width * height * 4 * (1 if self.output == "srgb8" else 4)
+
+    @property
+    def depth_bytes(self) -> int:
+        width, height = self.size
+        return width * height * 4
+
+    def finish(self, projection: np.ndarray) -> None:
+        """Run the output pass over the scene (state set here, restored by the caller)."""
+        ctx = self._ctx
+        self._output.use()
+        ctx.viewport = (0, 0, *self.size)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+        self.scene_color.use(location=0)
+        if self.depth:
+            self.scene_depth.use(location=1)
+            inverse = np.linalg.inv(np.asarray(projection, dtype=np.float64)).astype(np.float32)
+            self._encode["u_inverse_projection"].write(inverse.T.tobytes())
+        if self.output == "srgb8":
+            ctx.enable_direct(_GL_FRAMEBUFFER_SRGB)  # the piecewise sRGB encode on write
+        self._triangle.render(moderngl.TRIANGLES, vertices=3)
+        ctx.disable_direct(_GL_FRAMEBUFFER_SRGB)
+
+    def read_into(self, color: moderngl.Buffer, depth: moderngl.Buffer | None) -> None:
+        """Copy the output into pixel-pack buffers (asynchronous on drivers that can)."""
+        self._output.read_into(color, components=4, dtype=self.color_dtype, attachment=0)
+        if depth is not None:
+            self._output.read_into(depth, components=1, dtype="f4", attachment=1)
+
+    def release(self) -> None:
+        for resource in reversed(self._owned):
+            resource.release()
+        self._owned.clear()

@@ -1,0 +1,118 @@
+#version 330 core
+// Every shade mode, chosen by one SHADE_* define. Output: linear, premultiplied RGBA.
+
+uniform mat4 u_view;
+uniform vec4 u_base_color;          // linear
+uniform float u_metallic;
+uniform float u_roughness;
+uniform vec3 u_emissive;
+uniform float u_alpha_cutoff;
+uniform float u_normal_scale;
+#ifdef HAS_BASE_COLOR_TEXTURE
+uniform sampler2D u_base_color_texture;  // SRGB8_ALPHA8: sampling decodes to linear
+#endif
+#ifdef HAS_NORMAL_TEXTURE
+uniform sampler2D u_normal_texture;
+#endif
+
+in vec3 v_world_position;
+in vec3 v_view_position;
+in vec3 v_world_normal;
+in vec4 v_world_tangent;
+in vec2 v_texcoord0;
+in vec2 v_texcoord1;
+in vec4 v_color;
+in vec3 v_weights;
+flat in uint v_joint;
+
+out vec4 f_color;
+
+#include "include/lighting.glsl"
+
+vec2 texcoord(int set) {
+    return set == 1 ? v_texcoord1 : v_texcoord0;
+}
+
+vec4 base_color() {
+    vec4 color = u_base_color * v_color;
+#ifdef HAS_BASE_COLOR_TEXTURE
+    color *= texture(u_base_color_texture, texcoord(BASE_COLOR_TEXCOORD));
+#endif
+    return color;
+}
+
+// World-space shading normal, facing the viewer on double-sided back faces.
+vec3 world_normal() {
+#ifdef HAS_NORMALS
+    vec3 n = normalize(v_world_normal);
+#else
+    // glTF: flat normals when the mesh has none.
+    vec3 n = normalize(cross(dFdx(v_world_position), dFdy(v_world_position)));
+#endif
+#ifdef HAS_NORMAL_TEXTURE
+    vec2 uv = texcoord(NORMAL_TEXCOORD);
+#ifdef HAS_TANGENTS
+    vec3 t = normalize(v_world_tangent.xyz - n * dot(n, v_world_tangent.xyz));
+    vec3 b = cross(n, t) * v_world_tangent.w;
+#else
+    // No tangents: build the frame from screen-space derivatives of position and uv.
+    vec3 dp_dx = dFdx(v_world_position), dp_dy = dFdy(v_world_position);
+    vec2 duv_dx = dFdx(uv), duv_dy = dFdy(uv);
+    vec3 t = dp_dx * duv_dy.y - dp_dy * duv_dx.y;
+    vec3 b = dp_dy * duv_dx.x - dp_dx * duv_dy.x;
+    float t_length = length(t), b_length = length(b);
+    t = t_length > 0.0 ? t / t_length : vec3(1.0, 0.0, 0.0);
+    b = b_length > 0.0 ? b / b_length : cross(n, t);
+#endif
+    vec3 tangent_normal = texture(u_normal_texture, uv).xyz * 2.0 - 1.0;
+    tangent_normal.xy *= u_normal_scale;
+    n = normalize(mat3(t, b, n) * tangent_normal);
+#endif
+#ifdef DOUBLE_SIDED
+    if (!gl_FrontFacing) {
+        n = -n;
+    }
+#endif
+    return n;
+}
+
+// A fixed, well-spread colour per joint index (golden-ratio hue walk).
+vec3 joint_color(uint joint) {
+    float hue = fract(float(joint) * 0.618033988749895);
+    vec3 rgb = clamp(abs(mod(hue * 6.0 + vec3(0.0, 4.0, 2.0), 6.0) - 3.0) - 1.0, 0.0, 1.0);
+    float value = (joint % 2u == 0u) ? 1.0 : 0.7;
+    return rgb * value;
+}
+
+void main() {
+    vec4 color = base_color();
+#ifdef ALPHA_MASK
+    if (color.a < u_alpha_cutoff) {
+        discard;
+    }
+#endif
+#ifndef ALPHA_BLEND
+    color.a = 1.0;
+#endif
+
+#if defined(SHADE_LIT)
+    vec3 n = normalize(mat3(u_view) * world_normal());
+    vec3 v = normalize(-v_view_position);
+    vec3 rgb = studio_lighting(n, v, color.rgb, u_metallic, clamp(u_roughness, 0.0, 1.0));
+    rgb += u_emissive;
+#elif defined(SHADE_UNLIT)
+    vec3 rgb = color.rgb;
+#elif defined(SHADE_NORMALS)
+    vec3 rgb = world_normal() * 0.5 + 0.5;
+#elif defined(SHADE_WEIGHTS)
+    vec3 rgb = v_weights;
+#elif defined(SHADE_JOINTS)
+    vec3 rgb = joint_color(v_joint);
+#elif defined(SHADE_MASK)
+    vec3 rgb = vec3(1.0);
+    color.a = 1.0;
+#else
+#error "no SHADE_* define"
+#endif
+    f_color = vec4(rgb * color.a, color.a);
+}

@@ -1,0 +1,158 @@
+"""Batch rendering end to end: local workers, a Dask cluster, chunked video, failures, resume.
+
+Every batch is compared with an independent path: a plain single-process ``pipeline.run`` of the
+same RenderJob, or the same batch run another way. Frames are decoded and compared exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import imageio.v3 as iio
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+from skinrender.batch import load_manifest, run_batch
+from skinrender.cli import main
+from skinrender.pipeline import run
+from tests.fixtures.builders import morph_target, save, two_bone_strip
+
+pytestmark = pytest.mark.gl
+
+DEFAULTS = """
+[defaults]
+size = "64x64"
+msaa = 0
+fps = 10
+frames = 3
+"""
+
+MANIFEST = DEFAULTS + """
+[[job]]                      # strip.glb, quad.glb and the corrupt broken.glb
+model = "models/*.glb"
+anim = "*"
+out = "{root}/{model}-{anim}/"
+
+[[job]]
+model = "models/strip.glb"
+timeline = "restart.toml"   # beside the manifest
+out = "{root}/blend/####.png"
+
+[[job]]
+model = "models/strip.glb"
+anim = "nope"
+out = "{root}/nope/"
+"""
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("batch")
+    (folder / "models").mkdir()
+    save(two_bone_strip(), folder / "models", "strip")
+    save(morph_target(), folder / "models", "quad")
+    (folder / "models" / "broken.glb").write_bytes(b"corrupt: not a glTF file")
+    # "bend" again from its start at 0.1 s, blended in over 0.1 s: frame 2 (0.2 s) differs from plain "bend"
+    (folder / "restart.toml").write_text('[[clip]]\nanim = "bend"\nstart = 0\n\n'
+                                         '[[clip]]\nanim = "bend"\nstart = 0.1\nblend = 0.1\nclock = "restart"\n')
+    return folder
+
+
+def manifest(folder: Path, root: str, text: str = MANIFEST) -> str:
+    path = folder / f"{root}.toml"
+    path.write_text(text.replace("{root}", root))
+    return str(path)
+
+
+def frames_of(folder: str) -> dict[str, np.ndarray]:
+    return {name: iio.imread(os.path.join(folder, name)) for name in sorted(os.listdir(folder))}
+
+
+def video_frames(path: str) -> list[bytes]:
+    """Every decoded frame of a video, as raw 64x64 RGB bytes (ffmpeg, one frame per stored frame)."""
+    raw = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", path, "-f", "rawvideo", "-pix_fmt", "rgb24",
+         "-fps_mode", "passthrough", "-"], capture_output=True, check=True).stdout
+    size = 64 * 64 * 3
+    assert len(raw) % size == 0
+    return [raw[i:i + size] for i in range(0, len(raw), size)]
+
+
+def test_local_workers_and_dask_match_a_plain_render_and_report_failures(gl_ctx, folder):
+    from dask.distributed import Client, LocalCluster
+
+    report_path = folder / "local.json"
+    code = main(["batch", manifest(folder, "local"), "--workers", "2", "--quiet", "--report", str(report_path)])
+    assert code == 1  # two jobs fail, the others finish
+    report = json.loads(report_path.read_text())
+    errors = {os.path.basename(j["model"]) + ":" + str(j["anim"]): j["error"] for j in report["jobs"]}
+    assert "not a glTF file" in errors["broken.glb:*"]
+    assert "'nope' not found" in errors["strip.glb:nope"]
+    ok = [j for j in report["jobs"] if j["error"] is None]
+    assert [(os.path.basename(j["model"]), j["anim"]) for j in ok] == [
+        ("quad.glb", "lift"), ("strip.glb", "bend"), ("strip.glb", str(folder / "restart.toml"))]
+    assert [j["frames"] for j in ok] == [3, 3, 3]
+    assert (report["jobs_ok"], report["jobs_failed"]) == (3, 2)
+
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1",
+                      dashboard_address=":0") as cluster:
+        dask_report = run_batch(manifest(folder, "dask"), scheduler=cluster.scheduler_address)
+    assert dask_report.exit_code == 1
+    assert [o.frames for o in dask_report.outcomes] == [j["frames"] for j in report["jobs"]]
+
+    # The same RenderJobs rendered by one plain pipeline.run each, in this process.
+    for job in load_manifest(manifest(folder, "plain")):
+        if job.error is None:
+            run(job.render)
+    for name in ("quad-lift", "strip-bend", "blend"):
+        plain = frames_of(str(folder / "plain" / name))
+        assert len(plain) == 3
+        for other in ("local", "dask"):
+            batch = frames_of(str(folder / other / name))
+            assert list(batch) == list(plain)
+            for frame in plain:
+                np.testing.assert_array_equal(batch[frame], plain[frame], err_msg=f"{other}/{name}/{frame}")
+    # the timeline job really differs from the plain clip (it is not a copy of it)
+    assert not np.array_equal(frames_of(str(folder / "plain/blend"))["0002.png"],
+                              frames_of(str(folder / "plain/strip-bend"))["frame_0002.png"])
+
+
+def test_chunked_mp4_equals_the_unchunked_one_frame_for_frame(gl_ctx, folder):
+    text = DEFAULTS.replace("frames = 3", "frames = 7") + """
+[[job]]
+model = "models/strip.glb"
+out = "{root}/strip.mp4"
+"""
+    whole = run_batch(manifest(folder, "whole", text), workers=1)
+    chunked = run_batch(manifest(folder, "chunked", text), workers=2, chunk=3)
+    assert [o.error for o in whole.outcomes + chunked.outcomes] == [None, None]
+    assert chunked.outcomes[0].frames == 7
+    expected = video_frames(str(folder / "whole/strip.mp4"))
+    assert len(expected) == 7 and len(set(expected)) > 1  # an animation, not one still
+    assert video_frames(str(folder / "chunked/strip.mp4")) == expected
+    assert sorted(os.listdir(folder / "chunked")) == ["strip.mp4"]  # the chunk frames are gone
+
+
+def test_skip_existing_renders_only_missing_frames(gl_ctx, folder):
+    text = DEFAULTS + """
+[[job]]
+model = "models/strip.glb"
+out = "{root}/frames/"
+"""
+    path = manifest(folder, "resume", text)
+    first = run_batch(path, workers=1, chunk=2)
+    assert first.outcomes[0].frames == 3
+    missing = folder / "resume/frames/frame_0001.png"
+    kept = (folder / "resume/frames/frame_0000.png").stat().st_mtime_ns
+    expected = iio.imread(missing)
+    missing.unlink()
+    again = run_batch(path, workers=1, chunk=2, existing="skip")
+    assert (again.outcomes[0].frames, again.outcomes[0].skipped) == (1, 2)
+    np.testing.assert_array_equal(iio.imread(missing), expected)
+    assert (folder / "resume/frames/frame_0000.png").stat().st_mtime_ns == kept
+    refused = run_batch(path, workers=1)
+    assert "exist" in refused.outcomes[0].error and refused.exit_code == 1
