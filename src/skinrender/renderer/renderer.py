@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -10,6 +11,7 @@ import moderngl
 import numpy as np
 
 from skinrender.errors import OptionError
+from skinrender.renderer.backends import gl_info
 from skinrender.renderer.gpu_mesh import GpuMesh, GrowingDataTexture, image_texture
 from skinrender.renderer.packing import (
     SHADE_MODES,
@@ -82,6 +84,8 @@ class Renderer:
         self.shade = shade
         self.clear_color = (0.0, 0.0, 0.0, 0.0) if shade == "mask" else premultiplied(background)
         self._ctx = ctx
+        self.info = gl_info(ctx)  # backend and driver strings, for run reports
+        self.timings = {"render": 0.0, "readback": 0.0}  # seconds, accumulated by render_many
         self._programs = ProgramCache(ctx)
         self._bound_programs: set[int] = set()
         self._meshes: list[GpuMesh] = []
@@ -259,14 +263,22 @@ class Renderer:
         """
         pending: deque[tuple[moderngl.Buffer, moderngl.Buffer | None]] = deque()
         for index, frame in enumerate(frames):
+            t0 = time.perf_counter()
             self._render(frame)
             slot = self._ring[index % len(self._ring)]
             self._targets.read_into(*slot)
             pending.append(slot)
+            self.timings["render"] += time.perf_counter() - t0
             if len(pending) > 1:
-                yield self._collect(pending.popleft())
+                yield self._timed_collect(pending.popleft())
         while pending:
-            yield self._collect(pending.popleft())
+            yield self._timed_collect(pending.popleft())
+
+    def _timed_collect(self, slot: tuple[moderngl.Buffer, moderngl.Buffer | None]) -> Frame:
+        t0 = time.perf_counter()
+        frame = self._collect(slot)
+        self.timings["readback"] += time.perf_counter() - t0
+        return frame
 
     def skin_positions(self, mesh: int, frame: FrameInputs, draw: Draw) -> np.ndarray:
         """World positions of uploaded mesh ``mesh`` as the vertex stage computes them.
