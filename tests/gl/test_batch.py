@@ -19,7 +19,7 @@ import pytest
 from skinrender.batch import load_manifest, run_batch
 from skinrender.cli import main
 from skinrender.pipeline import run
-from tests.fixtures.builders import morph_target, save, two_bone_strip
+from fixtures.builders import morph_target, save, two_bone_strip
 
 pytestmark = pytest.mark.gl
 
@@ -83,7 +83,7 @@ def video_frames(path: str) -> list[bytes]:
 
 
 def test_local_workers_and_dask_match_a_plain_render_and_report_failures(gl_ctx, folder):
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import LocalCluster
 
     report_path = folder / "local.json"
     code = main(["batch", manifest(folder, "local"), "--workers", "2", "--quiet", "--report", str(report_path)])

@@ -4,29 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from skinrender.anim import quat
 from skinrender.gltf.asset import Nodes, frozen_array
 from skinrender.gltf.validate import morph_target_count, node_parents
 
-__all__ = ["build_nodes", "matrix_to_trs", "quat_to_matrix", "trs_to_matrix"]
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(..., 4) float64 unit quaternions (x, y, z, w) -> (..., 3, 3) rotation matrices."""
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
+__all__ = ["build_nodes", "matrix_to_trs", "trs_to_matrix"]
 
 
 def trs_to_matrix(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
     """(N, 3), (N, 4), (N, 3) float64 -> (N, 4, 4) float64 local matrices T @ R @ S."""
     m = np.zeros((len(t), 4, 4))
-    m[:, :3, :3] = quat_to_matrix(r) * s[:, None, :]
+    m[:, :3, :3] = quat.to_matrix(r) * s[:, None, :]
     m[:, :3, 3] = t
     m[:, 3, 3] = 1.0
     return m
@@ -43,29 +31,7 @@ def matrix_to_trs(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s = np.linalg.norm(basis, axis=1)
     s[np.linalg.det(basis) < 0, 0] *= -1
     rot = basis / np.where(s == 0, 1.0, s)[:, None, :]
-    # Shepperd's method, vectorised: pick the largest of 4 candidates for numerical stability.
-    tr = np.trace(rot, axis1=1, axis2=2)
-    diag = np.diagonal(rot, axis1=1, axis2=2)
-    cand = np.stack([tr, diag[:, 0], diag[:, 1], diag[:, 2]], -1)
-    pick = np.argmax(cand, -1)
-    r = np.empty((len(m), 4))
-    r21, r12 = rot[:, 2, 1], rot[:, 1, 2]
-    r02, r20 = rot[:, 0, 2], rot[:, 2, 0]
-    r10, r01 = rot[:, 1, 0], rot[:, 0, 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        k = np.sqrt(np.maximum(1 + 2 * np.take_along_axis(cand, pick[:, None], 1)[:, 0] - tr, 1e-300)) * 2
-        options = np.stack(
-            [
-                np.stack([(r21 - r12) / k, (r02 - r20) / k, (r10 - r01) / k, k / 4], -1),
-                np.stack([k / 4, (r01 + r10) / k, (r02 + r20) / k, (r21 - r12) / k], -1),
-                np.stack([(r01 + r10) / k, k / 4, (r12 + r21) / k, (r02 - r20) / k], -1),
-                np.stack([(r02 + r20) / k, (r12 + r21) / k, k / 4, (r10 - r01) / k], -1),
-            ],
-            1,
-        )
-    r = options[np.arange(len(m)), pick]
-    r /= np.linalg.norm(r, axis=-1, keepdims=True)
-    return t, r, s
+    return t, quat.from_matrix(rot), s
 
 
 def build_nodes(root: dict, warnings: list[str]) -> Nodes:

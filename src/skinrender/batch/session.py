@@ -1,0 +1,116 @@
+"""A worker's lasting state: one GL context and the model it is rendering, reused across tasks.
+
+Creating a context and loading a model cost more than rendering a short job, so a worker keeps
+both for as long as consecutive tasks need them (the batch hands a worker the tasks of one model
+in a row).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+from skinrender.batch.chunks import join_video
+from skinrender.batch.work import JoinTask, RenderTask, TaskResult, WorkItem
+from skinrender.errors import OptionError, RenderError, SkinrenderError
+from skinrender.job import RenderJob
+
+DEVICE_VARIABLE = "SKINRENDER_DEVICE"
+
+Progress = Callable[[int, int], None]
+
+
+def node_device(job: RenderJob) -> int | None:
+    """The EGL device for ``job`` on this machine: the manifest's ``device``, else $SKINRENDER_DEVICE.
+
+    Read where the job runs, not where the batch was submitted: on a cluster, each GPU node names
+    its own device (the batch's counterpart of the CLI reading it for a single render).
+    """
+    if job.device is not None:
+        return job.device
+    value = os.environ.get(DEVICE_VARIABLE)
+    if value is None:
+        return None
+    if not value.isdigit():
+        raise OptionError(f"{DEVICE_VARIABLE}={value!r}: expected a device index")
+    return int(value)
+
+
+class WorkerSession:
+    """Runs work items, keeping the GL context and the last model between them. Close when done."""
+
+    def __init__(self) -> None:
+        self._ctx = None
+        self._ctx_key: tuple | None = None
+        self._model_key: tuple | None = None
+        self._asset = None
+
+    def __enter__(self) -> WorkerSession:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._asset = self._model_key = None
+        self._release_context()
+
+    def _release_context(self) -> None:
+        if self._ctx is not None:
+            self._ctx.release()
+            self._ctx = self._ctx_key = None
+
+    def execute(self, item: WorkItem, progress: Progress | None = None) -> TaskResult:
+        """Run one item; a failure comes back as ``TaskResult.error`` (never raised) so the batch
+        goes on. Only KeyboardInterrupt escapes."""
+        started = time.perf_counter()
+        try:
+            if isinstance(item, JoinTask):
+                return join_video(item)
+            return self._render(item, progress)
+        except SkinrenderError as exc:
+            if isinstance(exc, RenderError):
+                self._release_context()  # the driver may be in a bad state: start the next task afresh
+            return TaskResult(item.key, seconds=time.perf_counter() - started, error=str(exc))
+        except Exception:  # a bug: keep the traceback for the report
+            self._release_context()
+            message = "internal error (a bug; please report it):\n" + traceback.format_exc()
+            return TaskResult(item.key, seconds=time.perf_counter() - started, error=message)
+
+    def _render(self, task: RenderTask, progress: Progress | None) -> TaskResult:
+        from skinrender.pipeline import run
+
+        report = run(task.render, renderer_factory=self._renderer, progress=progress,
+                     asset=self._model(task.render))
+        return TaskResult(task.key, frames=report.frames, skipped=report.skipped, seconds=report.seconds)
+
+    def _model(self, job: RenderJob):
+        from skinrender.model import load_model
+
+        key = (job.model, job.limits)
+        if key != self._model_key:
+            self._asset, self._model_key = None, None  # free the previous model before loading
+            self._asset, self._model_key = load_model(job.model, job.limits), key
+        return self._asset
+
+    def _context(self, job: RenderJob):
+        from skinrender.renderer import create_context
+
+        key = (job.backend, node_device(job))
+        if key != self._ctx_key:
+            self._release_context()
+            self._ctx, self._ctx_key = create_context(*key), key
+        return self._ctx
+
+    @contextmanager
+    def _renderer(self, job: RenderJob, wants: str, depth: bool, background) -> Iterator:
+        """pipeline.run's renderer_factory: a Renderer on the session's context, which outlives it."""
+        from skinrender.renderer import Renderer
+
+        image = job.image
+        with Renderer(self._context(job), image.width, image.height, msaa=image.msaa, shade=image.shade,
+                      background=background, output=wants, depth=depth) as renderer:
+            yield renderer
