@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from skinrender.anim import quat
 from skinrender.dancer.skeleton import (
     ARM_DROP,
     JOINT,
@@ -21,9 +22,6 @@ from skinrender.dancer.skeleton import (
     PARENTS,
     quat_axis_angle,
     quat_between,
-    quat_conj,
-    quat_mul,
-    quat_rotate,
     rest_positions,
 )
 
@@ -65,7 +63,7 @@ class _Pose:
         angle = np.radians(np.broadcast_to(degrees, self.times.shape))
         q = quat_axis_angle(np.asarray(axis, np.float64), angle)
         index = JOINT[joint]
-        self.rotations[:, index] = quat_mul(q, self.rotations[:, index])
+        self.rotations[:, index] = quat.multiply(q, self.rotations[:, index])
 
     def set(self, joint: str, q: np.ndarray) -> None:
         self.rotations[:, JOINT[joint]] = q
@@ -97,8 +95,8 @@ class _Pose:
         world_t = offsets
         for joint, parent in enumerate(PARENTS):  # parents come first; build time only
             if parent >= 0:
-                world_t[:, joint] = world_t[:, parent] + quat_rotate(world_q[:, parent], offsets[:, joint])
-                world_q[:, joint] = quat_mul(world_q[:, parent], self.rotations[:, joint])
+                world_t[:, joint] = world_t[:, parent] + quat.rotate(world_q[:, parent], offsets[:, joint])
+                world_q[:, joint] = quat.multiply(world_q[:, parent], self.rotations[:, joint])
         return world_t, world_q
 
     def reach(self, upper: str, lower: str, hips_translation: np.ndarray, target: np.ndarray) -> None:
@@ -118,7 +116,7 @@ class _Pose:
         bend_axis = _X if abs(rest_dir[1]) > 0.99 else np.cross(rest_dir, _Z)
         positions, rotations = self.world(hips_translation)
         parent_q = rotations[:, PARENTS[u]]
-        reach = quat_rotate(quat_conj(parent_q), target - positions[:, u])
+        reach = quat.rotate(quat.conjugate(parent_q), target - positions[:, u])
         # Soft IK: approach full extension asymptotically, so the joint does not snap straight.
         distance = np.maximum(np.linalg.norm(reach, axis=1), 0.3)
         longest, soft = 0.999 * (length_1 + length_2), 0.92 * (length_1 + length_2)
@@ -127,7 +125,7 @@ class _Pose:
         bend = np.pi - np.arccos((length_1**2 + length_2**2 - distance**2) / (2 * length_1 * length_2))
         lean = np.arccos((length_1**2 + distance**2 - length_2**2) / (2 * length_1 * distance))
         swing = quat_between(np.broadcast_to(rest_dir, reach.shape), reach)
-        self.set(upper, quat_mul(swing, quat_axis_angle(bend_axis, -lean)))
+        self.set(upper, quat.multiply(swing, quat_axis_angle(bend_axis, -lean)))
         self.set(lower, quat_axis_angle(bend_axis, bend))
 
     def plant_feet(self, hips_translation: np.ndarray, ankles: dict[str, np.ndarray], heel_deg) -> None:
@@ -139,7 +137,7 @@ class _Pose:
             self.reach(f"thigh.{side}", f"shin.{side}", hips_translation, target)
             lift = np.radians(heel_deg[side])
             shin_world = self.world(hips_translation)[1][:, JOINT[f"shin.{side}"]]
-            self.set(f"foot.{side}", quat_mul(quat_conj(shin_world), quat_axis_angle(_X, -lift)))
+            self.set(f"foot.{side}", quat.multiply(quat.conjugate(shin_world), quat_axis_angle(_X, -lift)))
             self.set(f"toe.{side}", quat_axis_angle(_X, lift))
 
     def finish(self, name: str, hips_translation: np.ndarray) -> ClipKeys:
@@ -242,7 +240,7 @@ def flair() -> ClipKeys:
     hips = 0.18 * forward + np.array([0.0, 0.33, 0.0]) + np.array([0.0, 0.03, 0.0]) * p.wave(4)[:, None]
     p.rotate("hips", _X, -68 + p.wave(4, 6))
     p.rotate("hips", _Z, p.wave(2, 12))
-    p.set("hips", quat_mul(quat_axis_angle(_Y, spin), p.rotations[:, JOINT["hips"]]))
+    p.set("hips", quat.multiply(quat_axis_angle(_Y, spin), p.rotations[:, JOINT["hips"]]))
     p.rotate("spine", _X, 10 + p.wave(2, 6))
     p.rotate("chest", _Z, p.wave(2, -8))
     p.rotate("upper_chest", _X, 10)

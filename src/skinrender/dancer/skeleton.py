@@ -115,33 +115,6 @@ def quat_axis_angle(axis: np.ndarray | tuple[float, float, float], angle: np.nda
     return np.concatenate([axis * np.sin(half), np.cos(half)], axis=-1)
 
 
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` (apply b, then a) of (..., 4) xyzw quaternions."""
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    """Inverse of unit (..., 4) xyzw quaternions."""
-    return q * np.array([-1.0, -1.0, -1.0, 1.0])
-
-
-def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate (..., 3) vectors ``v`` by (..., 4) unit quaternions ``q``."""
-    u, w = q[..., :3], q[..., 3:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
 def quat_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Shortest-arc quaternions turning directions ``a`` into ``b`` ((..., 3), not antiparallel)."""
     a = a / np.linalg.norm(a, axis=-1, keepdims=True)
