@@ -15,11 +15,11 @@ from typing import Callable, ContextManager, Iterator, Protocol
 import numpy as np
 
 from skinrender import stage as staging
+from skinrender.anim.timeline import Timeline
 from skinrender.camera import camera_matrices
 from skinrender.errors import OptionError
 from skinrender.gltf.asset import Asset
 from skinrender.job import RenderJob
-from skinrender.anim.timeline import Timeline
 from skinrender.model import load_model, model_label, resolve_timeline, timeline_length, world_poses
 from skinrender.output import open_writer
 from skinrender.output.colour import parse_colour

@@ -19,6 +19,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 import numpy as np
 
 from skinrender.errors import OutputError
+from skinrender.output.lifecycle import WriterLifecycle
 from skinrender.output.targets import Target
 
 __all__ = ["ImageSequenceWriter", "describe_os_error", "temporary_name"]
@@ -44,7 +45,7 @@ def describe_os_error(exc: OSError, path: str) -> str:
     return f"cannot write {path}: {exc.strerror or exc}"
 
 
-class ImageSequenceWriter:
+class ImageSequenceWriter(WriterLifecycle):
     """FrameWriter for PNG and EXR sequences (see :func:`skinrender.output.open_writer`)."""
 
     def __init__(
@@ -69,16 +70,6 @@ class ImageSequenceWriter:
         self._max_pending = max_pending
         self._pending: deque[tuple[str, Future]] = deque()
         self._pool: ThreadPoolExecutor | None = ThreadPoolExecutor(workers, thread_name_prefix="skinrender-encode")
-
-    def __enter__(self) -> ImageSequenceWriter:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> bool:
-        if exc_type is None:
-            self.close()
-        else:
-            self._abort()
-        return False
 
     def write(self, index: int, rgba: np.ndarray, depth: np.ndarray | None = None) -> None:
         """Queue frame ``index``; blocks while ``max_pending`` frames are still being encoded.

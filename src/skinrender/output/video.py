@@ -24,6 +24,7 @@ import numpy as np
 
 from skinrender.errors import OptionError, OutputError
 from skinrender.job import OutputSpec
+from skinrender.output.lifecycle import WriterLifecycle
 from skinrender.output.sequence import describe_os_error, temporary_name
 from skinrender.output.targets import Target
 
@@ -97,7 +98,7 @@ def ffmpeg_arguments(fmt: str, *, alpha: bool, spec: OutputSpec, width: int, hei
     raise ValueError(f"not a video format: {fmt!r}")
 
 
-class VideoWriter:
+class VideoWriter(WriterLifecycle):
     """FrameWriter for mp4, webm, gif and mov (see :func:`skinrender.output.open_writer`)."""
 
     wants = "srgb8"
@@ -133,16 +134,6 @@ class VideoWriter:
         except OSError as exc:
             self._stderr.close()
             raise OutputError(f"cannot start ffmpeg ({ffmpeg}) for {target.path}: {exc.strerror or exc}") from exc
-
-    def __enter__(self) -> VideoWriter:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> bool:
-        if exc_type is None:
-            self.close()
-        else:
-            self._abort()
-        return False
 
     def write(self, index: int, rgba: np.ndarray, depth: np.ndarray | None = None) -> None:
         """Send frame ``index`` (consecutive indices) to ffmpeg; ``depth`` is ignored.
