@@ -104,7 +104,7 @@ def _build_skins(root: dict, reader: AccessorReader, nodes: Nodes) -> tuple[Skin
         joints = nodes.sorted_index[np.asarray(skin["joints"], dtype=np.int64)].astype(np.int32)
         if "inverseBindMatrices" in skin:
             # Column-major in the file: reshape gives the transpose of each matrix.
-            ibm = reader.read(skin["inverseBindMatrices"]).astype(np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)
+            ibm = reader.read_float64(skin["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1)
         else:
             ibm = np.broadcast_to(np.eye(4), (len(joints), 4, 4)).copy()
         skins.append(Skin(skin.get("name") or f"skin_{s}", frozen_array(joints), frozen_array(ibm)))
