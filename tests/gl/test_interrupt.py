@@ -1,0 +1,92 @@
+"""SIGINT / SIGTERM during a render: exit 130 promptly, leave only whole files, no temporaries."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import imageio.v3 as iio
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.gl
+
+FRAMES = 3000  # far more than renders before the signal: the run must really be cut short
+EXIT_DEADLINE = 2.5  # seconds from the signal to the exit ("about 2 s")
+# Large enough frames that a full run takes well over the deadline on software GL.
+LONG_RENDER = ["--anim", "rumba", "--frames", str(FRAMES), "--size", "256x256", "--msaa", "0", "--quiet"]
+
+
+def start(out: str, cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "skinrender", *LONG_RENDER, "--out", out], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def wait_for(condition, process: subprocess.Popen, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if process.poll() is not None:
+            pytest.fail(f"the render ended (exit {process.returncode}) before the signal: {process.stderr.read()!r}")
+        if time.monotonic() > deadline:
+            process.kill()
+            process.wait()
+            pytest.fail("no frame appeared in time")
+        time.sleep(0.01)
+
+
+def stop(process: subprocess.Popen, signum: int) -> tuple[int, float, str]:
+    """Send ``signum``; return the exit code, the seconds it took to exit, and stderr."""
+    sent = time.monotonic()
+    process.send_signal(signum)
+    try:
+        _, err = process.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.communicate()
+        pytest.fail(f"still running 10 s after signal {signum}")
+    return process.returncode, time.monotonic() - sent, err.decode()
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupted_png_sequence_leaves_only_whole_frames(gl_ctx, tmp_path, signum):
+    out = tmp_path / "frames"
+    process = start(f"{out}/", tmp_path)
+    wait_for(lambda: out.is_dir() and any(p.name.startswith("frame_") for p in out.iterdir()), process)
+    code, seconds, err = stop(process, signum)
+
+    assert code == 130, err
+    assert seconds < EXIT_DEADLINE
+    assert "Traceback" not in err
+    names = sorted(p.name for p in out.iterdir())
+    assert 1 <= len(names) < FRAMES
+    assert all(n.startswith("frame_") and n.endswith(".png") for n in names), names  # no .part files
+    # The frames written are the first ones, in order, and each decodes whole.
+    assert names == [f"frame_{i:04d}.png" for i in range(len(names))]
+    for name in names:
+        assert iio.imread(out / name, plugin="pillow").shape == (256, 256, 3)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupted_mp4_keeps_the_frames_rendered_so_far(gl_ctx, tmp_path, signum):
+    video = tmp_path / "clip.mp4"
+    process = start(str(video), tmp_path)
+    # The encoder writes to a hidden temporary file until the end; once it holds data, frames are in.
+    wait_for(lambda: any(p.stat().st_size > 0 for p in tmp_path.glob(".clip.mp4.*")), process)
+    code, seconds, err = stop(process, signum)
+
+    assert code == 130, err
+    assert seconds < EXIT_DEADLINE
+    assert sorted(os.listdir(tmp_path)) == ["clip.mp4"]  # published, no temporary left
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert 1 <= frames < FRAMES
+    decoded = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(video), "-f", "rawvideo", "-pix_fmt", "rgb24", "-"],
+        capture_output=True, check=True,
+    ).stdout
+    assert len(decoded) == frames * 256 * 256 * 3
+    assert np.frombuffer(decoded, np.uint8).std() > 5  # real pictures
