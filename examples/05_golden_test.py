@@ -1,5 +1,8 @@
-"""A golden-image test of one frame: run with `pytest examples/05_golden_test.py --golden-update`
-once to write the baseline, then `pytest examples/05_golden_test.py` compares against it."""
+"""A golden-image test of one frame. Write the baseline once, then compare against it:
+
+    pytest examples/05_golden_test.py --golden-dir examples/golden --golden-update
+    pytest examples/05_golden_test.py --golden-dir examples/golden
+"""
 
 import skinrender
 

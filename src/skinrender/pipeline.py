@@ -17,7 +17,7 @@ import numpy as np
 from skinrender import stage as staging
 from skinrender.anim.timeline import Timeline
 from skinrender.camera import camera_matrices
-from skinrender.errors import OptionError
+from skinrender.errors import Interrupted, OptionError
 from skinrender.gltf.asset import Asset
 from skinrender.job import RenderJob
 from skinrender.model import load_model, model_label, resolve_timeline, timeline_length, world_poses
@@ -93,21 +93,26 @@ def run(
 
     factory = renderer_factory or _default_renderer
     image = job.image
-    with open_writer(
-        target, fps=shot.plan.fps, width=image.width, height=image.height, alpha=shot.background[3] < 1.0,
-        spec=job.output,
-    ) as writer:
-        with factory(job, writer.wants, job.output.exr_depth, shot.background) as renderer:
-            renderer.upload(shot.stage.meshes)
-            report.gl = dict(renderer.info)
-            for index, frame in zip(todo, renderer.render_many(shot.frame_inputs(todo))):
-                writer.write(int(index), frame.rgba, frame.depth)
-                report.frames += 1
-                if progress is not None:
-                    progress(report.frames, len(todo))
-            report.stages.update(renderer.timings)
-        writer.close()
-        report.stages["encode"] = writer.encode_seconds
+    try:
+        with open_writer(
+            target, fps=shot.plan.fps, width=image.width, height=image.height, alpha=shot.background[3] < 1.0,
+            spec=job.output,
+        ) as writer:
+            with factory(job, writer.wants, job.output.exr_depth, shot.background) as renderer:
+                renderer.upload(shot.stage.meshes)
+                report.gl = dict(renderer.info)
+                for index, frame in zip(todo, renderer.render_many(shot.frame_inputs(todo))):
+                    writer.write(int(index), frame.rgba, frame.depth)
+                    report.frames += 1
+                    if progress is not None:
+                        progress(report.frames, len(todo))
+                report.stages.update(renderer.timings)
+            writer.close()
+            report.stages["encode"] = writer.encode_seconds
+    except KeyboardInterrupt:
+        # the writer has already kept every whole frame (and closed a video so that it plays)
+        raise Interrupted(f"interrupted after {report.frames} of {len(todo)} frames; {job.output.path} "
+                          "holds the whole frames written so far") from None
     report.stages["sample"] = shot.sample_seconds
     report.seconds = time.perf_counter() - started
     return report
