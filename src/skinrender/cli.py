@@ -21,6 +21,7 @@ from skinrender.job import CameraSpec, ImageSpec, OutputSpec, RenderJob, TimeSpe
 COMMANDS = ("render", "info", "pose", "diff", "batch")
 EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
+MAX_WARNINGS_SHOWN = 5
 
 EPILOG = """\
 exit codes: 0 ok, 1 render/output failure (diff: images differ), 2 bad input or usage,
@@ -286,10 +287,22 @@ def _cmd_render(args) -> int:
     if args.report:
         _write_json(args.report, report.to_json())
     if not args.quiet:
+        _print_warnings(report.warnings, job.model)
         skipped = f", {report.skipped} existing skipped" if report.skipped else ""
         print(f"rendered {report.frames} frames in {report.seconds:.2f} s ({report.fps:.1f} frames/s){skipped}"
               f" -> {job.output.path}", file=sys.stderr)
     return 0
+
+
+def _print_warnings(warnings: Sequence[str], model: str | None) -> None:
+    """What the loader repaired, on stderr, capped (all of them: `skinrender info MODEL`)."""
+    name = os.path.basename(model) if model else "dancer"
+    shown = MAX_WARNINGS_SHOWN if len(warnings) > MAX_WARNINGS_SHOWN + 1 else len(warnings)
+    for line in warnings[:shown]:
+        print(f"warning: {name}: {line}", file=sys.stderr)
+    if len(warnings) > shown:
+        print(f"warning: {name}: ... and {len(warnings) - shown} more (`skinrender info {model}` lists them all)",
+              file=sys.stderr)
 
 
 def _cmd_info(args) -> int:

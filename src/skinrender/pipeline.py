@@ -52,6 +52,7 @@ class RunReport:
     seconds: float = 0.0
     stages: dict[str, float] = field(default_factory=dict)
     gl: dict[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()  # what the loader repaired or ignored in the model
 
     @property
     def fps(self) -> float:
@@ -67,6 +68,7 @@ class RunReport:
             "frames_per_second": round(self.fps, 2),
             "stages": {k: round(v, 4) for k, v in self.stages.items()},
             "gl": self.gl,
+            "warnings": list(self.warnings),
         }
 
 
@@ -86,7 +88,8 @@ def run(
     shot = prepare(job, asset)
     target = parse_target(job.output.path, frame_count=shot.plan.total)
     todo = np.asarray(plan_outputs(target, shot.plan.indices, job.output.existing), dtype=np.int64)
-    report = RunReport(shot.label, job.output.path, skipped=len(shot.plan.indices) - len(todo))
+    report = RunReport(shot.label, job.output.path, skipped=len(shot.plan.indices) - len(todo),
+                       warnings=shot.asset.warnings)
     if len(todo) == 0:
         report.seconds = time.perf_counter() - started
         return report

@@ -111,3 +111,10 @@ def test_frame_range_uses_the_camera_of_the_whole_sequence(strip, tmp_path):
     assert sorted(p.name for p in (tmp_path / "b").iterdir()) == ["frame_0002.png", "frame_0003.png"]
     np.testing.assert_array_equal(part[0].frames[0].view, whole[0].frames[2].view)
     np.testing.assert_array_equal(part[0].frames[1].matrices, whole[0].frames[3].matrices)
+
+
+def test_loader_repairs_reach_the_report(tmp_path):
+    model = str(builders.save(builders.unnormalised_weights(), tmp_path, "w", "glb"))
+    report = run(job_for(model, tmp_path / "f/", frames=1), renderer_factory=fake_factory([]))
+    assert any("renormalised" in w for w in report.warnings)
+    assert report.to_json()["warnings"] == list(report.warnings)
