@@ -13,6 +13,7 @@ import numpy as np
 from skinrender.job import CameraSpec
 
 FRAMING_MARGIN = 1.08  # the model fills at most 1/1.08 of the image in its tighter direction
+FIT_DIRECTIONS = 720  # a turntable's framing distance is fitted on at most this many of its views
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
@@ -44,16 +45,18 @@ def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.nd
 
 def camera_matrices(
     spec: CameraSpec,
-    bounds: tuple[np.ndarray, np.ndarray],
+    hull: np.ndarray,
     aspect: float,
     phases: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """View matrices (F, 4, 4) and one projection (4, 4) for the frames at ``phases``.
 
-    bounds : (lo, hi), each (3,), the world-space box the model occupies over the whole render
+    hull : (P, 3) world-space points whose convex hull holds the model over the whole render;
+        the auto camera keeps all of them in view (the frustum is convex, so then the model is)
     phases : (F,) float64 in [0, 1), each frame's position in the sequence (drives --turntable)
     """
-    lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
+    hull = np.asarray(hull, dtype=np.float64)
+    lo, hi = hull.min(axis=0), hull.max(axis=0)
     center, radius = (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6)
     up = np.asarray(spec.up if spec.up is not None else (0.0, 1.0, 0.0), dtype=np.float64)
     up = up / np.linalg.norm(up)
@@ -63,7 +66,8 @@ def camera_matrices(
     if spec.position is None:
         directions = _orbit_directions(spec.azimuth, spec.elevation, turn, up)
         # one distance for every frame: a turntable orbits at constant range and never zooms
-        distance = _fit_distance(lo, hi, target, directions, up, spec.fov, aspect).max()
+        fitted = directions[:: -(-len(directions) // FIT_DIRECTIONS)]
+        distance = _fit_distance(hull - target, fitted, up, spec.fov, aspect).max()
         eyes = target + directions * distance
     else:
         offset = np.asarray(spec.position, dtype=np.float64) - target
@@ -87,9 +91,9 @@ def _orbit_directions(azimuth: float, elevation: float, turn: np.ndarray, up: np
     return math.cos(el) * horizontal + math.sin(el) * up
 
 
-def _fit_distance(lo, hi, target, directions, up, fov_deg, aspect) -> np.ndarray:
-    """The smallest eye distance (per frame) at which every corner of the box is in view."""
-    corners = np.stack(np.meshgrid(*zip(lo, hi), indexing="ij"), axis=-1).reshape(8, 3) - target
+def _fit_distance(points, directions, up, fov_deg, aspect) -> np.ndarray:
+    """The smallest eye distance (per direction) at which every point (relative to the target)
+    is in view."""
     tan_v = math.tan(math.radians(fov_deg) / 2.0) / FRAMING_MARGIN
     tan_h = tan_v * aspect
     back = directions  # camera +Z axis, pointing from the target to the eye
@@ -97,7 +101,7 @@ def _fit_distance(lo, hi, target, directions, up, fov_deg, aspect) -> np.ndarray
     degenerate = np.linalg.norm(np.cross(up, back), axis=-1) < 1e-9
     right[degenerate] = [1.0, 0.0, 0.0]
     cam_up = np.cross(back, right)
-    x, y, z = (corners @ axis.T for axis in (right, cam_up, back))  # (8, F)
+    x, y, z = (points @ axis.T for axis in (right, cam_up, back))  # (P, F)
     need = np.maximum(z + np.abs(x) / tan_h, z + np.abs(y) / tan_v)
     return need.max(axis=0)
 

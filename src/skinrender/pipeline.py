@@ -169,13 +169,14 @@ def _cameras(job: RenderJob, asset: Asset, timeline, stage, plan: FramePlan) -> 
     """
     all_indices = np.arange(plan.total)
     model = staging.build_bounds_model(asset, stage)
-    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    lo, hi = np.inf, -np.inf
     for chunk in np.array_split(all_indices, max(1, -(-plan.total // (4 * CHUNK_FRAMES)))):
         world, _, _ = world_poses(asset, timeline, plan.time_of(chunk))
         c_lo, c_hi = staging.frame_bounds(model, staging.frame_matrices(asset, stage, world))
         lo, hi = np.minimum(lo, c_lo), np.maximum(hi, c_hi)
+    hull = staging.box_corners(lo, hi).reshape(-1, 3)
     aspect = job.image.width / job.image.height
-    views, projection = camera_matrices(job.camera, (lo, hi), aspect, all_indices / plan.total)
+    views, projection = camera_matrices(job.camera, hull, aspect, all_indices / plan.total)
     return views, projection.astype(np.float32)
 
 

@@ -135,17 +135,25 @@ def build_bounds_model(asset: Asset, stage: Stage) -> BoundsModel:
         np.minimum.at(lo, idx, pos - reach[:, None])
         np.maximum.at(hi, idx, pos + reach[:, None])
     used = np.isfinite(lo).all(axis=1)
-    lo[~used], hi[~used] = 0.0, 0.0
-    corners = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(8, 3)
-    return BoundsModel(np.where(corners[None], hi[:, None], lo[:, None]), used)
+    return BoundsModel(box_corners(np.where(used[:, None], lo, 0.0), np.where(used[:, None], hi, 0.0)), used)
 
 
 def frame_bounds(model: BoundsModel, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World box (lo, hi) over all frames; matrices : (F, M, 4, 4) from frame_matrices."""
+    """World box (lo, hi) of each used matrix's vertices over all frames: (M', 3) each.
+
+    matrices : (F, M, 4, 4) from frame_matrices. Every vertex lies in the convex hull of these
+    boxes' corners, which is what the auto camera frames (tighter than one box around all).
+    """
     m = matrices[:, model.used].astype(np.float64)
     c = model.corners[model.used]
     world = np.einsum("fmij,mkj->fmki", m[..., :3, :3], c) + m[:, :, None, :3, 3]
-    return world.min(axis=(0, 1, 2)), world.max(axis=(0, 1, 2))
+    return world.min(axis=(0, 2)), world.max(axis=(0, 2))
+
+
+def box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(..., 8, 3) corners of boxes given by (..., 3) lows and highs."""
+    pick = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(8, 3).astype(bool)
+    return np.where(pick, hi[..., None, :], lo[..., None, :])
 
 
 def _morph_reach(mesh: MeshData) -> np.ndarray:

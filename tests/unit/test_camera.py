@@ -5,6 +5,7 @@ import pytest
 
 from skinrender.camera import camera_matrices, look_at, perspective
 from skinrender.job import CameraSpec
+from skinrender.stage import box_corners
 
 
 def project(view, proj, points):
@@ -13,8 +14,7 @@ def project(view, proj, points):
     return clip[:, :3] / clip[:, 3:]
 
 
-def box_corners(lo, hi):
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+CUBE = box_corners(-np.ones(3), np.ones(3))
 
 
 def test_look_at_puts_the_target_on_the_negative_z_axis():
@@ -38,7 +38,7 @@ def test_perspective_maps_near_and_far_to_the_clip_range():
 @pytest.mark.parametrize("azimuth, elevation", [(0, 0), (30, 10), (135, -20)])
 def test_auto_camera_fits_the_box_tightly(aspect, azimuth, elevation):
     lo, hi = np.array([-0.4, 0.0, -0.2]), np.array([0.4, 1.8, 0.3])
-    views, proj = camera_matrices(CameraSpec(azimuth=azimuth, elevation=elevation), (lo, hi), aspect, np.zeros(1))
+    views, proj = camera_matrices(CameraSpec(azimuth=azimuth, elevation=elevation), box_corners(lo, hi), aspect, np.zeros(1))
     ndc = project(views[0], proj, box_corners(lo, hi))
     assert np.abs(ndc[:, :2]).max() <= 1.0
     # tight: in its limiting direction the box reaches the framing margin
@@ -46,8 +46,23 @@ def test_auto_camera_fits_the_box_tightly(aspect, azimuth, elevation):
     assert (np.abs(ndc[:, 2]) < 1).all()  # between near and far
 
 
+def test_auto_camera_frames_the_hull_not_its_bounding_box():
+    # a wedge: a diagonal at the back (z = -1) and one point at the front centre. Seen from +Z,
+    # with t = tan(20 deg) / 1.08, the box corner (1, 1, 1) needs the eye at 1 + 1/t, but the
+    # wedge only at max(1 + 0, -1 + 1/t): the hull frames closer, and still fits exactly.
+    wedge = np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, -1.0], [0.0, 0.0, 1.0]])
+    spec = CameraSpec(azimuth=0, elevation=0, fov=40)
+    wedge_view, proj = camera_matrices(spec, wedge, 1.0, np.zeros(1))
+    box_view, _ = camera_matrices(spec, box_corners(-np.ones(3), np.ones(3)), 1.0, np.zeros(1))
+    t = math.tan(math.radians(20)) / 1.08
+    assert -wedge_view[0, 2, 3] == pytest.approx(-1 + 1 / t)
+    assert -box_view[0, 2, 3] == pytest.approx(1 + 1 / t)
+    ndc = project(wedge_view[0], proj, wedge)
+    assert np.abs(ndc[:, :2]).max() == pytest.approx(1 / 1.08, rel=1e-6)
+
+
 def test_azimuth_zero_looks_at_the_front():
-    views, _ = camera_matrices(CameraSpec(azimuth=0, elevation=0), (-np.ones(3), np.ones(3)), 1.0, np.zeros(1))
+    views, _ = camera_matrices(CameraSpec(azimuth=0, elevation=0), CUBE, 1.0, np.zeros(1))
     eye = -views[0, :3, :3].T @ views[0, :3, 3]
     assert eye[2] > 0 and abs(eye[0]) < 1e-9 and abs(eye[1]) < 1e-9
 
@@ -55,7 +70,7 @@ def test_azimuth_zero_looks_at_the_front():
 def test_turntable_orbits_the_up_axis_once_at_constant_distance():
     phases = np.arange(8) / 8
     spec = CameraSpec(azimuth=0, elevation=0, turntable=True)
-    views, _ = camera_matrices(spec, (-np.ones(3), np.ones(3)), 1.0, phases)
+    views, _ = camera_matrices(spec, CUBE, 1.0, phases)
     eyes = -np.einsum("fji,fj->fi", views[:, :3, :3], views[:, :3, 3])
     np.testing.assert_allclose(np.linalg.norm(eyes, axis=1), np.linalg.norm(eyes[0]))
     angles = np.unwrap(np.arctan2(eyes[:, 0], eyes[:, 2]))
@@ -64,5 +79,5 @@ def test_turntable_orbits_the_up_axis_once_at_constant_distance():
 
 def test_explicit_camera_is_used_as_given():
     spec = CameraSpec(position=(0.0, 1.0, 4.0), target=(0.0, 1.0, 0.0), fov=40)
-    views, _ = camera_matrices(spec, (-np.ones(3), np.ones(3)), 1.0, np.zeros(1))
+    views, _ = camera_matrices(spec, CUBE, 1.0, np.zeros(1))
     np.testing.assert_allclose(views[0] @ [0, 1, 0, 1], [0, 0, -4, 1], atol=1e-12)

@@ -49,7 +49,7 @@ def test_bounds_contain_every_skinned_vertex_at_every_frame(asset):
     lo, hi = staging.frame_bounds(staging.build_bounds_model(asset, stage), staging.frame_matrices(asset, stage, world))
     verts = cpu_world_vertices(asset, world, weights)
     # matrices reach the renderer as float32, hence the tolerance
-    assert (verts >= lo - 1e-5).all() and (verts <= hi + 1e-5).all()
+    assert (verts >= lo.min(0) - 1e-5).all() and (verts <= hi.max(0) + 1e-5).all()
 
 
 def test_bounds_of_rigidly_weighted_vertices_are_exact(tmp_path):
@@ -59,8 +59,9 @@ def test_bounds_of_rigidly_weighted_vertices_are_exact(tmp_path):
     stage = staging.build_stage(asset)
     world, _, _ = world_poses(asset, resolve_timeline(asset, None), np.array([0.0]))
     lo, hi = staging.frame_bounds(staging.build_bounds_model(asset, stage), staging.frame_matrices(asset, stage, world))
-    np.testing.assert_allclose(lo, [-0.5, 0.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(hi, [0.5, 2.0, 0.0], atol=1e-6)
+    # joint 0 (root) influences rows 0-2 (y 0..1), joint 1 (tip) rows 1-2 (y 1..2)
+    np.testing.assert_allclose(lo, [[-0.5, 0.0, 0.0], [-0.5, 1.0, 0.0]], atol=1e-6)
+    np.testing.assert_allclose(hi, [[0.5, 1.0, 0.0], [0.5, 2.0, 0.0]], atol=1e-6)
 
 
 def test_matrix_layout_puts_skin_palettes_before_rigid_world_matrices(tmp_path):
