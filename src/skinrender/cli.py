@@ -144,6 +144,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     i.add_argument("--size", default="1280x720", metavar="WxH")
     i.add_argument("--msaa", type=int, choices=(0, 1, 2, 4, 8), default=4)
     i.add_argument("--background", default="#303030", metavar="COLOR", help="#rrggbb[aa], r,g,b[,a] or transparent")
+    i.add_argument("--ground", action="store_true", help="a floor under the model with a soft shadow (lit, unlit)")
     i.add_argument("--shade", choices=("lit", "unlit", "normals", "weights", "joints", "mask"), default="lit")
     c = p.add_argument_group("camera")
     c.add_argument("--camera", default="auto", metavar="auto|X,Y,Z")
@@ -193,7 +194,8 @@ def job_from_args(args: argparse.Namespace) -> RenderJob:
         ),
         time=TimeSpec(fps=args.fps, start=args.start, frames=args.frames, duration=args.duration, loops=args.loops,
                       frame_range=parse_range(args.frame_range) if args.frame_range else None),
-        image=ImageSpec(width=width, height=height, msaa=args.msaa, background=args.background, shade=args.shade),
+        image=ImageSpec(width=width, height=height, msaa=args.msaa, background=args.background, shade=args.shade,
+                        ground=args.ground),
         camera=CameraSpec(
             position=camera_pos,
             target=parse_vec3(args.target, "--target") if args.target else None,

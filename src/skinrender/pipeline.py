@@ -24,7 +24,7 @@ from skinrender.model import load_model, model_label, resolve_timeline, timeline
 from skinrender.output import open_writer
 from skinrender.output.colour import parse_colour
 from skinrender.output.targets import parse_target, plan_outputs
-from skinrender.renderer.scene import FrameInputs
+from skinrender.renderer.scene import FrameInputs, Ground
 from skinrender.timing import FramePlan, plan_frames
 
 CHUNK_FRAMES = 64  # frames posed per vectorised pass; bounds the memory held for poses
@@ -134,6 +134,7 @@ class Shot:
     projection: np.ndarray  # (4, 4) float32
     background: tuple[float, float, float, float]  # linear RGBA
     sample_seconds: float = 0.0
+    ground: Ground | None = None  # the floor under the model's bounds, with --ground
 
     def frame_inputs(self, indices: np.ndarray) -> Iterator[FrameInputs]:
         """Pose the frames in vectorised chunks and yield each frame's renderer inputs."""
@@ -144,7 +145,8 @@ class Shot:
             draws = staging.frame_draws(self.asset, self.stage, weights)
             self.sample_seconds += time.perf_counter() - t0
             for k, index in enumerate(chunk):
-                yield FrameInputs(matrices[k], self.views[index].astype(np.float32), self.projection, draws[k])
+                yield FrameInputs(matrices[k], self.views[index].astype(np.float32), self.projection, draws[k],
+                                  ground=self.ground)
 
 
 def prepare(job: RenderJob, asset: Asset | None = None) -> Shot:
@@ -157,27 +159,30 @@ def prepare(job: RenderJob, asset: Asset | None = None) -> Shot:
     stage = staging.build_stage(asset)
     if not stage.slots:
         raise OptionError(f"{asset.path}: the scene has no meshes to render")
-    views, projection = _cameras(job, asset, timeline, stage, plan)
-    return Shot(asset, model_label(asset, job.model), timeline, plan, stage, views, projection, background)
+    hull = _hull(asset, timeline, stage, plan)
+    views, projection = camera_matrices(job.camera, hull, job.image.width / job.image.height,
+                                        np.arange(plan.total) / plan.total)
+    ground = None
+    if job.image.ground:
+        lo, hi = hull.min(axis=0), hull.max(axis=0)
+        ground = Ground(float(lo[1]), tuple((lo + hi) / 2), float(np.linalg.norm(hi - lo) / 2))
+    return Shot(asset, model_label(asset, job.model), timeline, plan, stage, views, projection.astype(np.float32),
+                background, ground=ground)
 
 
-def _cameras(job: RenderJob, asset: Asset, timeline, stage, plan: FramePlan) -> tuple[np.ndarray, np.ndarray]:
-    """Views for every frame of the full sequence, and the projection.
+def _hull(asset: Asset, timeline: Timeline, stage: staging.Stage, plan: FramePlan) -> np.ndarray:
+    """(P, 3) points whose convex hull holds the model over the whole sequence.
 
-    The auto camera frames the model's bounds over the whole sequence (not only this frame range),
-    so every chunk of a farm render sees the same camera and nothing jitters or crops.
+    Taken over every frame, not only this frame range, so every chunk of a farm render sees the
+    same auto camera and nothing jitters or crops.
     """
-    all_indices = np.arange(plan.total)
     model = staging.build_bounds_model(asset, stage)
     lo, hi = np.inf, -np.inf
-    for chunk in np.array_split(all_indices, max(1, -(-plan.total // (4 * CHUNK_FRAMES)))):
+    for chunk in np.array_split(np.arange(plan.total), max(1, -(-plan.total // (4 * CHUNK_FRAMES)))):
         world, _, _ = world_poses(asset, timeline, plan.time_of(chunk))
         c_lo, c_hi = staging.frame_bounds(model, staging.frame_matrices(asset, stage, world))
         lo, hi = np.minimum(lo, c_lo), np.maximum(hi, c_hi)
-    hull = staging.box_corners(lo, hi).reshape(-1, 3)
-    aspect = job.image.width / job.image.height
-    views, projection = camera_matrices(job.camera, hull, aspect, all_indices / plan.total)
-    return views, projection.astype(np.float32)
+    return staging.box_corners(lo, hi).reshape(-1, 3)
 
 
 @contextmanager
@@ -189,7 +194,7 @@ def _default_renderer(job: RenderJob, wants: str, depth: bool, background) -> It
         image = job.image
         with Renderer(
             ctx, image.width, image.height, msaa=image.msaa, shade=image.shade,
-            background=background, output=wants, depth=depth,
+            background=background, output=wants, depth=depth, ground=image.ground,
         ) as renderer:
             yield renderer
     finally:

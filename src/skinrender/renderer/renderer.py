@@ -13,6 +13,7 @@ import numpy as np
 from skinrender.errors import OptionError
 from skinrender.renderer.backends import gl_info
 from skinrender.renderer.gpu_mesh import GpuMesh, GrowingDataTexture, image_texture
+from skinrender.renderer.ground import GroundPass
 from skinrender.renderer.packing import (
     SHADE_MODES,
     check_frame,
@@ -31,6 +32,8 @@ DATA_ROW_WIDTH = 4096  # texels per row of per-mesh morph textures
 READBACK_RING = 3  # pixel-pack buffers in flight in render_many
 VERTEX_STAGE = "skinned.vert"
 FRAGMENT_STAGE = "shaded.frag"
+SHADOW_STAGE = "shadow.frag"
+GROUND_SHADES = ("lit", "unlit")  # the views where a floor belongs; the debug views never get one
 
 # Texture units.
 _MATRICES, _MORPH_WEIGHTS, _MORPH_DELTAS, _BASE_COLOR, _NORMAL = range(5)
@@ -61,6 +64,8 @@ class Renderer:
     background : linear straight-alpha RGBA; "mask" always uses transparent black
     output : "srgb8" (uint8, straight alpha) or "linear" (float32, premultiplied)
     depth : also return the view-axis distance of each pixel
+    ground : draw a floor with a soft shadow of the meshes at FrameInputs.ground (lit and unlit
+        only; frames without FrameInputs.ground get no floor)
     """
 
     def __init__(
@@ -74,6 +79,7 @@ class Renderer:
         background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),
         output: str = "srgb8",
         depth: bool = False,
+        ground: bool = False,
     ) -> None:
         if shade not in SHADE_MODES:
             raise OptionError(f"--shade {shade!r}: expected one of {', '.join(SHADE_MODES)}")
@@ -95,7 +101,10 @@ class Renderer:
         self._ring: list[tuple[moderngl.Buffer, moderngl.Buffer | None]] = []
         self._feedback: moderngl.Buffer | None = None
         self._targets = RenderTargets(ctx, self._programs, self.size, msaa, output, depth)
+        self._ground: GroundPass | None = None
         try:
+            if ground and shade in GROUND_SHADES:
+                self._ground = GroundPass(ctx, self._programs, shade)
             for _ in range(READBACK_RING):
                 color = ctx.buffer(reserve=self._targets.color_bytes)
                 self._ring.append((color, ctx.buffer(reserve=self._targets.depth_bytes) if depth else None))
@@ -127,8 +136,10 @@ class Renderer:
         self._palette.release()
         self._morph_weights.release()
         self._targets.release()
+        if self._ground is not None:
+            self._ground.release()
         self._programs.release()
-        self._meshes, self._textures, self._ring, self._feedback = [], {}, [], None
+        self._meshes, self._textures, self._ring, self._feedback, self._ground = [], {}, [], None, None
 
     # -- upload -----------------------------------------------------------------------------------
 
@@ -191,12 +202,15 @@ class Renderer:
         offsets = self._upload_frame(frame, frame.draws)
         view = np.ascontiguousarray(np.asarray(frame.view, dtype=np.float32).T).tobytes()
         projection = np.ascontiguousarray(np.asarray(frame.projection, dtype=np.float32).T).tobytes()
-        scene = self._targets.scene
-        scene.use()
-        ctx.viewport = (0, 0, *self.size)
-        scene.clear(*self.clear_color, depth=1.0)
-        ctx.enable_only(moderngl.DEPTH_TEST)
+        ground = self._ground if frame.ground is not None else None
         ctx.depth_func = "<"
+        if ground is not None:
+            ground.render_shadow(frame.view, frame.ground, lambda light: self._draw_depth(frame, offsets, light))
+        scene = self._targets.scene
+        self._targets.begin_scene(self.clear_color)
+        if ground is not None:
+            ground.draw_floor(frame.view, frame.projection, frame.ground)
+        ctx.enable_only(moderngl.DEPTH_TEST)
         ctx.front_face = "ccw"
         ctx.cull_face = "back"
         # Opaque and masked first; blended after them (premultiplied "over"), without depth writes.
@@ -227,6 +241,21 @@ class Renderer:
         scene.depth_mask = True
         self._targets.finish(frame.projection)
         _restore_default_state(ctx)
+
+    def _draw_depth(self, frame: FrameInputs, offsets: list[int], light_matrix: np.ndarray) -> None:
+        """Every draw, depth only, seen through ``light_matrix`` (world -> clip): the shadow casters."""
+        light = np.ascontiguousarray(light_matrix.T).tobytes()
+        identity = np.eye(4, dtype=np.float32).tobytes()
+        for draw, offset in zip(frame.draws, offsets):
+            mesh = self._meshes[draw.mesh]
+            if mesh.mesh.material.alpha_mode == "BLEND":
+                continue  # glass and hair cards cast no solid shadow
+            program = self._programs.get(VERTEX_STAGE, SHADOW_STAGE, mesh_defines(mesh.mesh, self.shade))
+            self._bind_sampler_units(program)
+            _set_matrix(program, "u_view", identity)
+            _set_matrix(program, "u_projection", light)
+            self._set_draw_uniforms(program, mesh, draw, offset)
+            mesh.vertex_array(program).render(moderngl.TRIANGLES, vertices=mesh.index_count)
 
     def _set_material(self, program: moderngl.Program, mesh: MeshData) -> None:
         material = mesh.material

@@ -74,6 +74,21 @@ class Draw:
 
 
 @dataclass(frozen=True)
+class Ground:
+    """Where a floor goes: under the model's bounds, +y up (glTF).
+
+    height : world y of the floor (the lowest point of the model's bounds)
+    center : (3,) world centre of the model's bounds
+    radius : radius of a sphere around ``center`` holding the model (the shadow map covers it;
+        the floor disc is a few times wider)
+    """
+
+    height: float
+    center: tuple[float, float, float]
+    radius: float
+
+
+@dataclass(frozen=True)
 class FrameInputs:
     """Everything one frame needs.
 
@@ -82,9 +97,11 @@ class FrameInputs:
         rigid meshes, concatenated
     view, projection : (4, 4) float32, OpenGL conventions, same layout
     draws : the draws, in order
+    ground : where a Renderer made with ``ground=True`` puts its floor; None draws no floor
     """
 
     matrices: np.ndarray
     view: np.ndarray
     projection: np.ndarray
     draws: tuple[Draw, ...]
+    ground: Ground | None = None

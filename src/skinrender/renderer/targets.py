@@ -1,12 +1,16 @@
 """Framebuffers of one Renderer: the (multisampled) scene target and the output pass.
 
-    scene (RGBA16F linear premultiplied + depth; multisample textures when msaa > 0)
+    scene (linear premultiplied: SRGB8_ALPHA8 for output "srgb8", RGBA16F for "linear"; + depth;
+           multisample textures when msaa > 0)
       --encode.frag (MSAA resolve, row flip, sRGB8 straight alpha or linear RGBA32F, view distance)-->
     output, read back rows top first, in the caller's dtype, at the final byte size.
 
 The resolve happens in the output pass rather than with ctx.copy_framebuffer: on llvmpipe a
 1280x720 4x RGBA16F resolve blit alone takes about 13 ms (20 ms with depth), most of a 60 frames/s
 budget, while averaging the samples in the pass that must run anyway costs a fraction of that.
+For 8-bit output the scene is stored sRGB-encoded (GL_FRAMEBUFFER_SRGB on while drawing, so
+blending stays linear): half the bytes of RGBA16F to clear, write and resolve, with the
+precision where the eye needs it; it saves about a fifth of a 1280x720 MSAA 4 frame on llvmpipe.
 """
 
 from __future__ import annotations
@@ -19,8 +23,8 @@ from skinrender.renderer.shaders import ProgramCache
 
 OUTPUTS = ("srgb8", "linear")
 SCENE_DTYPE = "f2"  # half float keeps linear values above 1 for EXR
+GL_FRAMEBUFFER_SRGB = 0x8DB9
 _GL_SRGB8_ALPHA8 = 0x8C43
-_GL_FRAMEBUFFER_SRGB = 0x8DB9
 
 
 class RenderTargets:
@@ -41,7 +45,10 @@ class RenderTargets:
         self._ctx = ctx
         self._owned: list = []
         own = self._own
-        self.scene_color = own(ctx.texture(size, 4, samples=msaa, dtype=SCENE_DTYPE))
+        if output == "srgb8":
+            self.scene_color = own(ctx.texture(size, 4, samples=msaa, internal_format=_GL_SRGB8_ALPHA8))
+        else:
+            self.scene_color = own(ctx.texture(size, 4, samples=msaa, dtype=SCENE_DTYPE))
         self.scene_depth = own(ctx.depth_texture(size, samples=msaa))
         if not msaa:
             for texture in (self.scene_color, self.scene_depth):
@@ -93,9 +100,17 @@ class RenderTargets:
             inverse = np.linalg.inv(np.asarray(projection, dtype=np.float64)).astype(np.float32)
             self._encode["u_inverse_projection"].write(inverse.T.tobytes())
         if self.output == "srgb8":
-            ctx.enable_direct(_GL_FRAMEBUFFER_SRGB)  # the piecewise sRGB encode on write
+            ctx.enable_direct(GL_FRAMEBUFFER_SRGB)  # the piecewise sRGB encode on write
         self._triangle.render(moderngl.TRIANGLES, vertices=3)
-        ctx.disable_direct(_GL_FRAMEBUFFER_SRGB)
+        ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
+
+    def begin_scene(self, clear_color: tuple[float, float, float, float]) -> None:
+        """Bind and clear the scene target; an sRGB one is written and blended in linear."""
+        self._ctx.viewport = (0, 0, *self.size)
+        self.scene.use()
+        if self.output == "srgb8":
+            self._ctx.enable_direct(GL_FRAMEBUFFER_SRGB)
+        self.scene.clear(*clear_color, depth=1.0)
 
     def read_into(self, color: moderngl.Buffer, depth: moderngl.Buffer | None) -> None:
         """Copy the output into pixel-pack buffers (asynchronous on drivers that can)."""

@@ -1,0 +1,124 @@
+"""Render and output benchmark (issues: renderer speed, outputs and speed).
+
+    python benchmarks/bench_render.py [--frames 240] [--quick] [--memory]
+
+For each model (Fox.glb "Walk" from ../shared/models when present, and the embedded dancer) and
+each size (1280x720 MSAA 4, 512x512 no MSAA) it measures, in one run:
+
+- render:  render + readback only, frames discarded (the renderer's throughput)
+- encode:  the same frames, rendered once beforehand, through the same writer with no rendering
+- png / exr / mp4: the whole pipeline (pose, render, readback, encode, write)
+
+so skinrender's own overhead is a ratio that holds on a noisy machine. ``--memory`` also runs an
+mp4 render of 100 and 10,000 frames in subprocesses and compares their peak RSS.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from skinrender.job import ImageSpec, OutputSpec, RenderJob, TimeSpec
+from skinrender.output import open_writer
+from skinrender.output.targets import parse_target
+from skinrender.pipeline import _default_renderer, prepare, run
+
+MODELS = Path(__file__).resolve().parents[2] / "shared" / "models"
+SIZES = [(1280, 720, 4), (512, 512, 0)]
+OUTPUTS = {"png": "frames/", "exr": "frames/####.exr", "mp4": "out.mp4"}
+ENCODE_DISTINCT = 24  # distinct frames kept in memory for the encode-only run, cycled
+
+
+def scenarios() -> list[tuple[str, str | None, str]]:
+    found = [("dancer", None, "hip-hop")]
+    if (MODELS / "Fox.glb").exists():
+        found.insert(0, ("Fox Walk", str(MODELS / "Fox.glb"), "Walk"))
+    return found
+
+
+def make_job(model, anim, size, frames, out) -> RenderJob:
+    w, h, msaa = size
+    return RenderJob(model=model, timeline=anim, output=OutputSpec(path=out, existing="overwrite"),
+                     time=TimeSpec(fps=30, frames=frames), image=ImageSpec(width=w, height=h, msaa=msaa))
+
+
+def render_only(job: RenderJob, wants: str) -> tuple[float, list[np.ndarray]]:
+    shot = prepare(job)
+    kept = []
+    with _default_renderer(job, wants, False, shot.background) as renderer:
+        renderer.upload(shot.stage.meshes)
+        t0 = time.perf_counter()
+        for frame in renderer.render_many(shot.frame_inputs(shot.plan.indices)):
+            if len(kept) < ENCODE_DISTINCT:
+                kept.append(frame.rgba.copy())
+        return time.perf_counter() - t0, kept
+
+
+def encode_only(job: RenderJob, frames: list[np.ndarray], count: int) -> float:
+    target = parse_target(job.output.path, frame_count=count)
+    t0 = time.perf_counter()
+    with open_writer(target, fps=30, width=job.image.width, height=job.image.height, alpha=False,
+                     spec=job.output) as writer:
+        for i in range(count):
+            writer.write(i, frames[i % len(frames)])
+        writer.close()
+    return time.perf_counter() - t0
+
+
+def end_to_end(job: RenderJob) -> float:
+    t0 = time.perf_counter()
+    run(job)
+    return time.perf_counter() - t0
+
+
+def peak_rss_mb(frames: int, folder: str) -> float:
+    code = (
+        "import resource, sys; from skinrender.cli import main; "
+        f"main(['--anim', 'hip-hop', '--frames', '{frames}', '--size', '128x128', '--msaa', '0', "
+        f"'--out', '{folder}/m{frames}.mp4', '--overwrite', '--quiet']); "
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    return int(out.split()[-1]) / 1024
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--frames", type=int, default=240)
+    parser.add_argument("--quick", action="store_true", help="only the first model and size")
+    parser.add_argument("--memory", action="store_true", help="also compare peak memory for 100 vs 10,000 frames")
+    args = parser.parse_args()
+
+    print(f"# {args.frames} frames, cpu count {os.cpu_count()}")
+    print(f"{'scenario':<32} {'render fps':>10} | {'fmt':>4} {'encode s':>9} {'e2e s':>7} {'e2e/enc':>8} {'e2e fps':>8}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, model, anim in scenarios()[: 1 if args.quick else None]:
+            for size in SIZES[: 1 if args.quick else None]:
+                label = f"{name} {size[0]}x{size[1]} msaa{size[2]}"
+                job = make_job(model, anim, size, args.frames, "")
+                seconds, sample8 = render_only(job, "srgb8")
+                _, sample_linear = render_only(replace(job, time=replace(job.time, frames=ENCODE_DISTINCT)), "linear")
+                render_fps = args.frames / seconds
+                for fmt, out in OUTPUTS.items():
+                    job_fmt = replace(job, output=replace(job.output, path=f"{tmp}/{fmt}/{out}"))
+                    frames = sample_linear if fmt == "exr" else sample8
+                    enc = encode_only(job_fmt, frames, args.frames)
+                    e2e = end_to_end(job_fmt)
+                    print(f"{label:<32} {render_fps:10.1f} | {fmt:>4} {enc:9.2f} {e2e:7.2f} {e2e / enc:8.2f} "
+                          f"{args.frames / e2e:8.1f}", flush=True)
+        if args.memory:
+            small, large = peak_rss_mb(100, tmp), peak_rss_mb(10_000, tmp)
+            print(f"peak RSS mp4 128x128: 100 frames {small:.0f} MB, 10,000 frames {large:.0f} MB "
+                  f"({(large / small - 1) * 100:+.1f}%)")
+
+
+if __name__ == "__main__":
+    main()
