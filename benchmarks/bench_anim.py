@@ -31,6 +31,12 @@ def generated_rig(joints: int, seed: int = 0) -> tuple[Nodes, tuple[Clip, ...]]:
     depth = np.zeros(joints, dtype=np.int32)
     for i in range(1, joints):
         depth[i] = depth[parent[i]] + 1
+    # sorted by depth, as load_asset sorts every file's nodes
+    order = np.argsort(depth, kind="stable")
+    rank = np.empty(joints, dtype=np.int32)
+    rank[order] = np.arange(joints)
+    parent = np.where(parent[order] < 0, -1, rank[parent[order]]).astype(np.int32)
+    depth = depth[order]
     rotation = np.tile([0.0, 0.0, 0.0, 1.0], (joints, 1))
     translation = rng.normal(size=(joints, 3))
     matrix = np.tile(np.eye(4), (joints, 1, 1))

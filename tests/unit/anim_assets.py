@@ -31,7 +31,8 @@ def trs_matrix(translation, rotation, scale) -> np.ndarray:
 
 def make_nodes(parent, translation=None, rotation=None, scale=None, matrix=None,
                weight_counts=None, rest_weights=None) -> Nodes:
-    """Nodes in the given (already parent-before-child) order; ``matrix[i]`` not None sets has_matrix."""
+    """Nodes in the given order, which must be sorted by depth like load_asset's (parents first);
+    ``matrix[i]`` not None sets has_matrix."""
     parent = np.asarray(parent, dtype=np.int32)
     n = parent.shape[0]
     if not np.all(parent < np.arange(n)):

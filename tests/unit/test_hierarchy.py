@@ -22,13 +22,13 @@ def test_rejects_pose_of_another_skeleton():
 
 
 def test_rest_pose_world_matrices_match_a_per_node_walk():
-    # A branching tree, parents before children:     0
-    #                                               / \
-    #                                              1   4
-    #                                             / \
-    #                                            2   3
+    # A branching tree, sorted by depth as load_asset sorts it:     0
+    #                                                             / \
+    #                                                            1   2
+    #                                                           / \
+    #                                                          3   4
     rng = np.random.default_rng(0)
-    parent = [-1, 0, 1, 1, 0]
+    parent = [-1, 0, 0, 1, 1]
     rot = rng.normal(size=(5, 4))
     rot /= np.linalg.norm(rot, axis=1, keepdims=True)
     nodes = make_nodes(parent, translation=rng.normal(size=(5, 3)), rotation=rot,

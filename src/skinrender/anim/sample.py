@@ -6,9 +6,9 @@ lerps (slerp, shortest path, for rotations), CUBICSPLINE is Hermite with the in/
 scaled by the key interval; interpolated rotations are normalised. Nodes a clip does not animate
 keep their rest TRS and morph weights.
 
-Channels are grouped by (path, interpolation, component count); one ``np.searchsorted`` per
-channel finds every frame's key, and the interpolation of a whole group is one set of array
-operations on the concatenated keys.
+Channels are grouped by (path, interpolation, component count); ``np.searchsorted`` finds every
+frame's key (once per group when its channels share key times, as exported clips usually do),
+and the interpolation of a whole group is one set of array operations.
 """
 
 from __future__ import annotations
@@ -82,25 +82,46 @@ def _check_channel(channel: Channel, nodes: Nodes, where: str) -> int:
     return width
 
 
-def _interpolate(group: list[Channel], times: np.ndarray, path: str, interpolation: str) -> np.ndarray:
-    """Sample a group of channels that share path, interpolation and width: (F, G, C) float64."""
+def _bracket(group: list[Channel], times: np.ndarray):
+    """Every frame's bracketing keys for a group of channels.
+
+    Returns values (stacked keys), step (index of the key at or before t, for STEP), lo and hi
+    (the keys around t), t0 and t1 (their times), all broadcastable to (F, G). Exporters usually
+    key every channel of a clip at the same times; then one search serves the whole group and
+    the values gather as (K, G, ...) blocks, which is several times faster than per-channel keys.
+    """
+    first_times = group[0].times
+    if all(c.times.shape == first_times.shape and np.array_equal(c.times, first_times) for c in group):
+        values = np.stack([c.values for c in group], axis=1)  # (K, G, ...)
+        last = first_times.shape[0] - 1
+        before = np.searchsorted(first_times, times, side="right") - 1
+        step = np.clip(before, 0, last)
+        lo = np.clip(before, 0, max(last - 1, 0))
+        hi = np.minimum(lo + 1, last)
+        return values, step, lo, hi, first_times[lo][:, None], first_times[hi][:, None]
     counts = np.array([c.times.shape[0] for c in group])
     first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    key_times = np.concatenate([c.times for c in group]).astype(np.float64)
-    key_values = np.concatenate([c.values for c in group]).astype(np.float64)
+    key_times = np.concatenate([c.times for c in group])
+    values = np.concatenate([c.values for c in group])  # (sum K, ...), indexed by (F, G)
     last = counts - 1
     # Index of the last key <= t (side="right": exactly at a key time, that key); -1 before the first.
     before = np.stack([np.searchsorted(c.times, times, side="right") - 1 for c in group], axis=1)
-    if interpolation == "STEP":
-        return key_values[first + np.clip(before, 0, last)]
+    step = first + np.clip(before, 0, last)
     lo = first + np.clip(before, 0, np.maximum(last - 1, 0))
     hi = np.minimum(lo + 1, first + last)
-    t0, t1 = key_times[lo], key_times[hi]
-    span = t1 - t0
+    return values, step, lo, hi, key_times[lo], key_times[hi]
+
+
+def _interpolate(group: list[Channel], times: np.ndarray, path: str, interpolation: str) -> np.ndarray:
+    """Sample a group of channels that share path, interpolation and width: (F, G, C) float64."""
+    values, step, lo, hi, t0, t1 = _bracket(group, times)
+    if interpolation == "STEP":
+        return values[step]
+    span = np.broadcast_to(t1 - t0, (times.shape[0], len(group)))
     with np.errstate(invalid="ignore", divide="ignore"):
         alpha = np.where(span > 0.0, np.clip((times[:, None] - t0) / span, 0.0, 1.0), 0.0)
     if interpolation == "LINEAR":
-        a, b = key_values[lo], key_values[hi]
+        a, b = values[lo], values[hi]
         if path == "rotation":
             return quat.slerp(a, b, alpha)
         s = alpha[..., None]
@@ -112,8 +133,8 @@ def _interpolate(group: list[Channel], times: np.ndarray, path: str, interpolati
     s = alpha[..., None]
     s2, s3 = s * s, s * s * s
     dt = span[..., None]
-    p0, m0 = key_values[lo, 1], key_values[lo, 2] * dt
-    p1, m1 = key_values[hi, 1], key_values[hi, 0] * dt
+    p0, m0 = values[lo][..., 1, :], values[lo][..., 2, :] * dt
+    p1, m1 = values[hi][..., 1, :], values[hi][..., 0, :] * dt
     out = ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0
            + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1)
     return quat.normalize(out) if path == "rotation" else out

@@ -1,7 +1,7 @@
 """The immutable, validated in-memory form of a glTF file: numpy arrays, no pygltflib objects.
 
-Node arrays are in *sorted* order: every parent comes before its children, so the hierarchy can
-be evaluated level by level. ``Nodes.gltf_index[i]`` is the glTF index of sorted node ``i`` and
+Node arrays are in *sorted* order: by depth, roots first, so every parent comes before its
+children and each level of the hierarchy is one contiguous run, evaluated in one step. ``Nodes.gltf_index[i]`` is the glTF index of sorted node ``i`` and
 ``Nodes.sorted_index[g]`` the reverse. Every other index stored in an Asset (channel targets,
 skin joints, instance nodes) is a sorted index. Rotations are quaternions in glTF order (x, y, z, w).
 """
