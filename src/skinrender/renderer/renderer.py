@@ -25,9 +25,9 @@ from skinrender.renderer.packing import (
 )
 from skinrender.renderer.scene import Draw, FrameInputs, MeshData, TextureData
 from skinrender.renderer.shaders import ProgramCache
-from skinrender.renderer.targets import RenderTargets
+from skinrender.renderer.targets import FLIP_Y, RenderTargets
 
-PALETTE_ROW_WIDTH = 1024  # texels per row of the per-frame textures: 256 matrices
+PALETTE_ROW_WIDTH = 1024  # texels per row of the per-frame textures: 256 matrices (a multiple of 4: skinning.glsl)
 DATA_ROW_WIDTH = 4096  # texels per row of per-mesh morph textures
 READBACK_RING = 3  # pixel-pack buffers in flight in render_many
 VERTEX_STAGE = "skinned.vert"
@@ -100,7 +100,8 @@ class Renderer:
         self._morph_weights = GrowingDataTexture(ctx, 1, PALETTE_ROW_WIDTH)
         self._ring: list[tuple[moderngl.Buffer, moderngl.Buffer | None]] = []
         self._feedback: moderngl.Buffer | None = None
-        self._targets = RenderTargets(ctx, self._programs, self.size, msaa, output, depth)
+        opaque = self.clear_color[3] >= 1.0
+        self._targets = RenderTargets(ctx, self._programs, self.size, msaa, output, depth, opaque)
         self._ground: GroundPass | None = None
         try:
             if ground and shade in GROUND_SHADES:
@@ -200,8 +201,10 @@ class Renderer:
     def _render(self, frame: FrameInputs) -> None:
         ctx = self._ctx
         offsets = self._upload_frame(frame, frame.draws)
+        # Drawn upside down (see targets.py): the flipped projection turns the winding, hence "cw".
+        flipped = FLIP_Y @ np.asarray(frame.projection, dtype=np.float32)
         view = np.ascontiguousarray(np.asarray(frame.view, dtype=np.float32).T).tobytes()
-        projection = np.ascontiguousarray(np.asarray(frame.projection, dtype=np.float32).T).tobytes()
+        projection = np.ascontiguousarray(flipped.T).tobytes()
         ground = self._ground if frame.ground is not None else None
         ctx.depth_func = "<"
         if ground is not None:
@@ -209,9 +212,9 @@ class Renderer:
         scene = self._targets.scene
         self._targets.begin_scene(self.clear_color)
         if ground is not None:
-            ground.draw_floor(frame.view, frame.projection, frame.ground)
+            ground.draw_floor(frame.view, flipped, frame.ground)
         ctx.enable_only(moderngl.DEPTH_TEST)
-        ctx.front_face = "ccw"
+        ctx.front_face = "cw"
         ctx.cull_face = "back"
         # Opaque and masked first; blended after them (premultiplied "over"), without depth writes.
         blend_last = [self._meshes[d.mesh].mesh.material.alpha_mode == "BLEND" for d in frame.draws]
@@ -239,7 +242,7 @@ class Renderer:
                 scene.depth_mask = True
             mesh.vertex_array(program).render(moderngl.TRIANGLES, vertices=mesh.index_count)
         scene.depth_mask = True
-        self._targets.finish(frame.projection)
+        self._targets.finish(flipped)
         _restore_default_state(ctx)
 
     def _draw_depth(self, frame: FrameInputs, offsets: list[int], light_matrix: np.ndarray) -> None:
@@ -361,5 +364,6 @@ def _set_matrix(program: moderngl.Program, name: str, column_major: bytes) -> No
 def _restore_default_state(ctx: moderngl.Context) -> None:
     """Leave the context as GL defaults have it: no tests, no blending, default blend function."""
     ctx.enable_only(moderngl.NOTHING)
+    ctx.front_face = "ccw"
     ctx.blend_func = (moderngl.ONE, moderngl.ZERO)
     ctx.depth_func = "<"

@@ -1,16 +1,20 @@
-"""Framebuffers of one Renderer: the (multisampled) scene target and the output pass.
+"""Framebuffers of one Renderer: the (multisampled) scene target and how it becomes the output.
+
+The scene is drawn upside down (FLIP_Y on the projection, clockwise front faces), so GL's
+bottom-row-first memory holds the image's top row first: readback needs no flip pass.
 
     scene (linear premultiplied: SRGB8_ALPHA8 for output "srgb8", RGBA16F for "linear"; + depth;
-           multisample textures when msaa > 0)
-      --encode.frag (MSAA resolve, row flip, sRGB8 straight alpha or linear RGBA32F, view distance)-->
+           multisample when msaa > 0)
+      direct (srgb8, opaque background, no depth): the scene is the output (msaa 0) or is
+          resolved into it by the GL blit with GL_FRAMEBUFFER_SRGB on (linear average);
+          every alpha is 1, so premultiplied and straight alpha are the same bytes
+      otherwise --encode.frag (MSAA resolve, straight alpha or RGBA32F, view distance)-->
     output, read back rows top first, in the caller's dtype, at the final byte size.
 
-The resolve happens in the output pass rather than with ctx.copy_framebuffer: on llvmpipe a
-1280x720 4x RGBA16F resolve blit alone takes about 13 ms (20 ms with depth), most of a 60 frames/s
-budget, while averaging the samples in the pass that must run anyway costs a fraction of that.
 For 8-bit output the scene is stored sRGB-encoded (GL_FRAMEBUFFER_SRGB on while drawing, so
-blending stays linear): half the bytes of RGBA16F to clear, write and resolve, with the
-precision where the eye needs it; it saves about a fifth of a 1280x720 MSAA 4 frame on llvmpipe.
+blending stays linear): half the bytes of RGBA16F, with the precision where the eye needs it.
+On llvmpipe at 1280x720 MSAA 4 the blit resolve of that target costs about 7 ms against 8 ms for
+the shader pass; the pass stays only where the blit cannot give the bytes (see above).
 """
 
 from __future__ import annotations
@@ -25,13 +29,26 @@ OUTPUTS = ("srgb8", "linear")
 SCENE_DTYPE = "f2"  # half float keeps linear values above 1 for EXR
 GL_FRAMEBUFFER_SRGB = 0x8DB9
 _GL_SRGB8_ALPHA8 = 0x8C43
+# Applied to the projection of every scene draw: the image's top row lands in GL row 0.
+FLIP_Y = np.diag(np.float32([1.0, -1.0, 1.0, 1.0]))
 
 
 class RenderTargets:
-    """Owns every framebuffer, renderbuffer and texture of the image pipeline."""
+    """Owns every framebuffer, renderbuffer and texture of the image pipeline.
+
+    ``opaque`` says the scene is cleared to alpha 1, so it stays 1 everywhere (opaque draws
+    write 1, premultiplied "over" keeps it) and straight alpha needs no division.
+    """
 
     def __init__(
-        self, ctx: moderngl.Context, programs: ProgramCache, size: tuple[int, int], msaa: int, output: str, depth: bool
+        self,
+        ctx: moderngl.Context,
+        programs: ProgramCache,
+        size: tuple[int, int],
+        msaa: int,
+        output: str,
+        depth: bool,
+        opaque: bool,
     ) -> None:
         if output not in OUTPUTS:
             raise OptionError(f"output must be one of {', '.join(OUTPUTS)}, got {output!r}")
@@ -42,6 +59,8 @@ class RenderTargets:
         self.size = size
         self.output = output
         self.depth = depth
+        self.msaa = msaa
+        self.direct = output == "srgb8" and opaque and not depth
         self._ctx = ctx
         self._owned: list = []
         own = self._own
@@ -49,12 +68,19 @@ class RenderTargets:
             self.scene_color = own(ctx.texture(size, 4, samples=msaa, internal_format=_GL_SRGB8_ALPHA8))
         else:
             self.scene_color = own(ctx.texture(size, 4, samples=msaa, dtype=SCENE_DTYPE))
-        self.scene_depth = own(ctx.depth_texture(size, samples=msaa))
+        # Only the encode pass samples depth; a renderbuffer is cheaper to clear and test.
+        self.scene_depth = own(ctx.depth_texture(size, samples=msaa) if depth else ctx.depth_renderbuffer(size, samples=msaa))
         if not msaa:
-            for texture in (self.scene_color, self.scene_depth):
-                texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.scene_color.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            if depth:
+                self.scene_depth.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.scene = own(ctx.framebuffer([self.scene_color], self.scene_depth))
         self.color_dtype = "f1" if output == "srgb8" else "f4"
+        self._encode = self._triangle = None
+        if self.direct:
+            resolved = own(ctx.texture(size, 4, internal_format=_GL_SRGB8_ALPHA8)) if msaa else None
+            self._output = own(ctx.framebuffer([resolved])) if msaa else self.scene
+            return
         if output == "srgb8":
             color = ctx.texture(size, 4, internal_format=_GL_SRGB8_ALPHA8)
         else:
@@ -89,8 +115,16 @@ class RenderTargets:
         return width * height * 4
 
     def finish(self, projection: np.ndarray) -> None:
-        """Run the output pass over the scene (state set here, restored by the caller)."""
+        """Turn the scene into the output (state set here, restored by the caller).
+
+        projection : (4, 4) the scene was drawn with, FLIP_Y included (for the view distance)
+        """
         ctx = self._ctx
+        if self.direct:
+            if self.msaa:
+                ctx.copy_framebuffer(self._output, self.scene)  # GL_FRAMEBUFFER_SRGB on: linear average
+            ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
+            return
         self._output.use()
         ctx.viewport = (0, 0, *self.size)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)

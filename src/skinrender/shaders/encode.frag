@@ -1,7 +1,6 @@
 #version 330 core
-// The last pass: resolves MSAA (SAMPLES > 0: the mean of the premultiplied samples, done here
-// because a resolve blit costs more than this whole pass on software GL), flips rows so row 0 of
-// the readback is the top of the image, and either writes straight alpha for an 8-bit sRGB
+// The output pass, where a blit cannot give the bytes (see targets.py): resolves MSAA
+// (SAMPLES > 0: the mean of the premultiplied samples) and either writes straight alpha for an 8-bit sRGB
 // attachment (ENCODE_SRGB: with GL_FRAMEBUFFER_SRGB on, the attachment applies the piecewise
 // sRGB curve, several times faster than pow() here on llvmpipe) or keeps linear premultiplied
 // floats. With OUTPUT_DEPTH it also turns the depth
@@ -54,7 +53,7 @@ void main() {
 #else
     ivec2 size = textureSize(u_color, 0);
 #endif
-    ivec2 source = ivec2(gl_FragCoord.x, size.y - 1 - int(gl_FragCoord.y));
+    ivec2 source = ivec2(gl_FragCoord.xy);  // the scene is already upside down, like the output
     vec4 premultiplied = resolved_color(source);
 #ifdef ENCODE_SRGB
     float alpha = clamp(premultiplied.a, 0.0, 1.0);

@@ -18,6 +18,7 @@ uniform sampler2D u_normal_texture;
 in vec3 v_world_position;
 in vec3 v_view_position;
 in vec3 v_world_normal;
+in vec3 v_view_normal;
 in vec4 v_world_tangent;
 in vec2 v_texcoord0;
 in vec2 v_texcoord1;
@@ -28,6 +29,10 @@ flat in uint v_joint;
 out vec4 f_color;
 
 #include "include/lighting.glsl"
+
+// The scene is drawn upside down (targets.py), so window +y points down the image; derivatives
+// towards the image's top keep the handedness of the frames built from them.
+#define dFdy_up(value) (-dFdy(value))
 
 vec2 texcoord(int set) {
     return set == 1 ? v_texcoord1 : v_texcoord0;
@@ -47,7 +52,7 @@ vec3 world_normal() {
     vec3 n = normalize(v_world_normal);
 #else
     // glTF: flat normals when the mesh has none.
-    vec3 n = normalize(cross(dFdx(v_world_position), dFdy(v_world_position)));
+    vec3 n = normalize(cross(dFdx(v_world_position), dFdy_up(v_world_position)));
 #endif
 #ifdef HAS_NORMAL_TEXTURE
     vec2 uv = texcoord(NORMAL_TEXCOORD);
@@ -56,8 +61,8 @@ vec3 world_normal() {
     vec3 b = cross(n, t) * v_world_tangent.w;
 #else
     // No tangents: build the frame from screen-space derivatives of position and uv.
-    vec3 dp_dx = dFdx(v_world_position), dp_dy = dFdy(v_world_position);
-    vec2 duv_dx = dFdx(uv), duv_dy = dFdy(uv);
+    vec3 dp_dx = dFdx(v_world_position), dp_dy = dFdy_up(v_world_position);
+    vec2 duv_dx = dFdx(uv), duv_dy = dFdy_up(uv);
     vec3 t = dp_dx * duv_dy.y - dp_dy * duv_dx.y;
     vec3 b = dp_dy * duv_dx.x - dp_dx * duv_dy.x;
     float t_length = length(t), b_length = length(b);
@@ -74,6 +79,22 @@ vec3 world_normal() {
     }
 #endif
     return n;
+}
+
+// View-space shading normal for the lit view. Without a normal map the vertex stage's rotated
+// normal is used: rotating before or after the (linear) interpolation gives the same vector.
+vec3 view_normal() {
+#if defined(HAS_NORMALS) && !defined(HAS_NORMAL_TEXTURE)
+    vec3 n = normalize(v_view_normal);
+#ifdef DOUBLE_SIDED
+    if (!gl_FrontFacing) {
+        n = -n;
+    }
+#endif
+    return n;
+#else
+    return normalize(mat3(u_view) * world_normal());
+#endif
 }
 
 // A fixed, well-spread colour per joint index (golden-ratio hue walk).
@@ -96,7 +117,7 @@ void main() {
 #endif
 
 #if defined(SHADE_LIT)
-    vec3 n = normalize(mat3(u_view) * world_normal());
+    vec3 n = view_normal();
     vec3 v = normalize(-v_view_position);
     vec3 rgb = studio_lighting(n, v, color.rgb, u_metallic, clamp(u_roughness, 0.0, 1.0));
     rgb += u_emissive;

@@ -27,6 +27,7 @@ in vec4 a_color0;
 out vec3 v_world_position;
 out vec3 v_view_position;
 out vec3 v_world_normal;
+out vec3 v_view_normal;  // lit view: rotated here once, not per fragment
 out vec4 v_world_tangent;
 out vec2 v_texcoord0;
 out vec2 v_texcoord1;
@@ -78,5 +79,6 @@ void main() {
 #endif
     vec4 view = u_view * world;
     v_view_position = view.xyz;
+    v_view_normal = mat3(u_view) * v_world_normal;
     gl_Position = u_projection * view;
 }

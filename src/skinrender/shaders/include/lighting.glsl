@@ -21,15 +21,15 @@ float smith_visibility(float n_dot_v, float n_dot_l, float alpha) {
     return 0.5 / max(gv + gl, 1e-5);
 }
 
+// No early return for lights behind the surface: every term is scaled by n_dot_l = 0 there
+// anyway, and a per-fragment branch costs more than it saves on SIMD (llvmpipe) and GPUs alike.
 vec3 light_contribution(vec3 n, vec3 v, vec3 l, vec3 radiance, vec3 diffuse, vec3 f0, float alpha) {
     float n_dot_l = max(dot(n, l), 0.0);
-    if (n_dot_l <= 0.0) {
-        return vec3(0.0);
-    }
     vec3 h = normalize(l + v);
     float n_dot_v = max(dot(n, v), 1e-4);
-    float v_dot_h = max(dot(v, h), 0.0);
-    vec3 fresnel = f0 + (1.0 - f0) * pow(1.0 - v_dot_h, 5.0);
+    float x = 1.0 - max(dot(v, h), 0.0);
+    float x2 = x * x;
+    vec3 fresnel = f0 + (1.0 - f0) * (x2 * x2 * x);  // Schlick: pow(x, 5) as multiplies
     vec3 specular = fresnel * ggx_distribution(max(dot(n, h), 0.0), alpha)
                   * smith_visibility(n_dot_v, n_dot_l, alpha);
     return ((1.0 - fresnel) * diffuse / PI + specular) * radiance * n_dot_l;

@@ -11,13 +11,17 @@ vec4 fetch_texel(sampler2D tex, int index) {
     return texelFetch(tex, ivec2(index % width, index / width), 0);
 }
 
+// The palette width is a multiple of 4 (renderer.py), so a matrix never straddles two rows:
+// one index-to-texel division per matrix rather than one per column.
 mat4 fetch_matrix(int matrix_index) {
     int texel = (u_matrix_offset + matrix_index) * 4;
+    int width = textureSize(u_matrices, 0).x;
+    ivec2 first = ivec2(texel % width, texel / width);
     return mat4(
-        fetch_texel(u_matrices, texel),
-        fetch_texel(u_matrices, texel + 1),
-        fetch_texel(u_matrices, texel + 2),
-        fetch_texel(u_matrices, texel + 3)
+        texelFetch(u_matrices, first, 0),
+        texelFetch(u_matrices, first + ivec2(1, 0), 0),
+        texelFetch(u_matrices, first + ivec2(2, 0), 0),
+        texelFetch(u_matrices, first + ivec2(3, 0), 0)
     );
 }
 
