@@ -126,6 +126,20 @@ def test_msaa_produces_intermediate_edge_values(gl_ctx):
     assert abs(int(smooth.rgba[..., 3].astype(np.int64).sum()) - int(aliased.rgba[..., 3].astype(np.int64).sum())) < 255 * SIZE
 
 
+def test_msaa_averages_edges_in_linear_light(gl_ctx):
+    # A white quad whose right edge runs through the centre of pixel column 20: half of each
+    # column-20 pixel's 4 samples are covered, so the resolved value is linear 0.5, which encodes
+    # to sRGB 188 (a resolve in gamma space would give 128).
+    edge = -1.0 + (20 + 0.5) * 2.0 / SIZE
+    white = MaterialData(base_color=(1.0, 1.0, 1.0, 1.0))
+    frame = render(gl_ctx, [quad(-1.0, -1.0, edge, 1.0, material=white)], msaa=4, background=(0.0, 0.0, 0.0, 1.0))
+    column = frame.rgba[:, 20, :3].astype(int)
+    expected = round(255 * float(srgb_encode(np.array(0.5))))
+    assert expected == 188
+    assert np.abs(column - expected).max() <= 1
+    assert (frame.rgba[:, 19, :3] == 255).all() and (frame.rgba[:, 21, :3] == 0).all()
+
+
 def test_back_faces_are_culled_unless_double_sided(gl_ctx):
     away = quad(-1, -1, 1, 1, clockwise=True)
     assert render(gl_ctx, [away], shade="mask").rgba[..., 3].max() == 0
