@@ -29,7 +29,7 @@ import numpy as np
 from skinrender.job import ImageSpec, OutputSpec, RenderJob, TimeSpec
 from skinrender.output import open_writer
 from skinrender.output.targets import parse_target
-from skinrender.pipeline import _default_renderer, prepare, run
+from skinrender.pipeline import default_renderer, prepare, run
 
 MODELS = Path(__file__).resolve().parents[2] / "shared" / "models"
 SIZES = [(1280, 720, 4), (512, 512, 0)]
@@ -53,7 +53,7 @@ def make_job(model, anim, size, frames, out) -> RenderJob:
 def render_only(job: RenderJob, wants: str) -> tuple[float, list[np.ndarray]]:
     shot = prepare(job)
     kept = []
-    with _default_renderer(job, wants, False, shot.background) as renderer:
+    with default_renderer(job, wants, False, shot.background) as renderer:
         renderer.upload(shot.stage.meshes)
         t0 = time.perf_counter()
         for frame in renderer.render_many(shot.frame_inputs(shot.plan.indices)):

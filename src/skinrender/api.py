@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from skinrender.job import CameraSpec, ImageSpec, OutputSpec, RenderJob, TimeSpec
-from skinrender.pipeline import _default_renderer, prepare
+from skinrender.pipeline import default_renderer, prepare
 
 
 def render_frame(
@@ -35,6 +35,6 @@ def render_frame(
         backend=backend,
     )
     shot = prepare(job)
-    with _default_renderer(job, "srgb8", False, shot.background) as renderer:
+    with default_renderer(job, "srgb8", False, shot.background) as renderer:
         renderer.upload(shot.stage.meshes)
         return renderer.draw(next(shot.frame_inputs(shot.plan.indices))).rgba

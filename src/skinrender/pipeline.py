@@ -94,7 +94,7 @@ def run(
         report.seconds = time.perf_counter() - started
         return report
 
-    factory = renderer_factory or _default_renderer
+    factory = renderer_factory or default_renderer
     image = job.image
     try:
         with open_writer(
@@ -185,17 +185,23 @@ def _hull(asset: Asset, timeline: Timeline, stage: staging.Stage, plan: FramePla
     return staging.box_corners(lo, hi).reshape(-1, 3)
 
 
+def make_renderer(ctx, job: RenderJob, wants: str, depth: bool, background) -> FrameRenderer:
+    """The Renderer for ``job`` on an existing GL context (a batch worker keeps one for many jobs)."""
+    from skinrender.renderer import Renderer
+
+    image = job.image
+    return Renderer(ctx, image.width, image.height, msaa=image.msaa, shade=image.shade, background=background,
+                    output=wants, depth=depth, ground=image.ground)
+
+
 @contextmanager
-def _default_renderer(job: RenderJob, wants: str, depth: bool, background) -> Iterator[FrameRenderer]:
-    from skinrender.renderer import Renderer, create_context
+def default_renderer(job: RenderJob, wants: str, depth: bool, background) -> Iterator[FrameRenderer]:
+    """run()'s renderer: one with a GL context of its own, for this one job."""
+    from skinrender.renderer import create_context
 
     ctx = create_context(job.backend, job.device)
     try:
-        image = job.image
-        with Renderer(
-            ctx, image.width, image.height, msaa=image.msaa, shade=image.shade,
-            background=background, output=wants, depth=depth, ground=image.ground,
-        ) as renderer:
+        with make_renderer(ctx, job, wants, depth, background) as renderer:
             yield renderer
     finally:
         ctx.release()

@@ -10,8 +10,7 @@ from __future__ import annotations
 import os
 import time
 import traceback
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 
 from skinrender.batch.chunks import join_video
 from skinrender.batch.work import JoinTask, RenderTask, TaskResult, WorkItem
@@ -105,12 +104,8 @@ class WorkerSession:
             self._ctx, self._ctx_key = create_context(*key), key
         return self._ctx
 
-    @contextmanager
-    def _renderer(self, job: RenderJob, wants: str, depth: bool, background) -> Iterator:
+    def _renderer(self, job: RenderJob, wants: str, depth: bool, background):
         """pipeline.run's renderer_factory: a Renderer on the session's context, which outlives it."""
-        from skinrender.renderer import Renderer
+        from skinrender.pipeline import make_renderer
 
-        image = job.image
-        with Renderer(self._context(job), image.width, image.height, msaa=image.msaa, shade=image.shade,
-                      background=background, output=wants, depth=depth) as renderer:
-            yield renderer
+        return make_renderer(self._context(job), job, wants, depth, background)
