@@ -28,7 +28,7 @@ import numpy as np
 
 from skinrender.job import ImageSpec, OutputSpec, RenderJob, TimeSpec
 from skinrender.output import open_writer
-from skinrender.output.targets import parse_target
+from skinrender.output.targets import parse_target, plan_outputs
 from skinrender.pipeline import default_renderer, prepare, run
 
 MODELS = Path(__file__).resolve().parents[2] / "shared" / "models"
@@ -64,6 +64,7 @@ def render_only(job: RenderJob, wants: str) -> tuple[float, list[np.ndarray]]:
 
 def encode_only(job: RenderJob, frames: list[np.ndarray], count: int) -> float:
     target = parse_target(job.output.path, frame_count=count)
+    plan_outputs(target, range(count), "overwrite")  # creates the folder
     t0 = time.perf_counter()
     with open_writer(target, fps=30, width=job.image.width, height=job.image.height, alpha=False,
                      spec=job.output) as writer:
@@ -80,14 +81,15 @@ def end_to_end(job: RenderJob) -> float:
 
 
 def peak_rss_mb(frames: int, folder: str) -> float:
+    # VmHWM, not ru_maxrss: Linux carries ru_maxrss over from the parent through fork and exec
     code = (
-        "import resource, sys; from skinrender.cli import main; "
+        "from skinrender.cli import main; "
         f"main(['--anim', 'hip-hop', '--frames', '{frames}', '--size', '128x128', '--msaa', '0', "
         f"'--out', '{folder}/m{frames}.mp4', '--overwrite', '--quiet']); "
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        "print(next(line for line in open('/proc/self/status') if line.startswith('VmHWM')))"
     )
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
-    return int(out.split()[-1]) / 1024
+    return int(out.split()[-2]) / 1024
 
 
 def main() -> None:
@@ -97,23 +99,29 @@ def main() -> None:
     parser.add_argument("--memory", action="store_true", help="also compare peak memory for 100 vs 10,000 frames")
     args = parser.parse_args()
 
-    print(f"# {args.frames} frames, cpu count {os.cpu_count()}")
-    print(f"{'scenario':<32} {'render fps':>10} | {'fmt':>4} {'encode s':>9} {'e2e s':>7} {'e2e/enc':>8} {'e2e fps':>8}")
+    print(f"# {args.frames} frames, cpu count {os.cpu_count()}; fps = frames per second")
+    print("# bound: the throughput when rendering and encoding share the same cores, 1 / (1/render + 1/encode);")
+    print("# steady: end to end without the start-up (load, camera pass, GL context, shader compile)")
+    print(f"{'scenario':<30} {'fmt':>4} {'render':>7} {'encode':>7} {'bound':>7} {'e2e':>7} {'steady':>7} "
+          f"{'steady/bound':>12} {'start s':>7}")
     with tempfile.TemporaryDirectory() as tmp:
         for name, model, anim in scenarios()[: 1 if args.quick else None]:
             for size in SIZES[: 1 if args.quick else None]:
                 label = f"{name} {size[0]}x{size[1]} msaa{size[2]}"
                 job = make_job(model, anim, size, args.frames, "")
-                seconds, sample8 = render_only(job, "srgb8")
-                _, sample_linear = render_only(replace(job, time=replace(job.time, frames=ENCODE_DISTINCT)), "linear")
-                render_fps = args.frames / seconds
+                rendered = {wants: render_only(job, wants) for wants in ("srgb8", "linear")}
                 for fmt, out in OUTPUTS.items():
                     job_fmt = replace(job, output=replace(job.output, path=f"{tmp}/{fmt}/{out}"))
-                    frames = sample_linear if fmt == "exr" else sample8
-                    enc = encode_only(job_fmt, frames, args.frames)
+                    seconds, frames = rendered["linear" if fmt == "exr" else "srgb8"]
+                    render_fps = args.frames / seconds
+                    encode_fps = args.frames / encode_only(job_fmt, frames, args.frames)
+                    bound = 1.0 / (1.0 / render_fps + 1.0 / encode_fps)
+                    startup = end_to_end(replace(job_fmt, time=replace(job.time, frames=1),
+                                                 output=replace(job_fmt.output, path=f"{tmp}/one/{out}")))
                     e2e = end_to_end(job_fmt)
-                    print(f"{label:<32} {render_fps:10.1f} | {fmt:>4} {enc:9.2f} {e2e:7.2f} {e2e / enc:8.2f} "
-                          f"{args.frames / e2e:8.1f}", flush=True)
+                    steady = args.frames / (e2e - startup)
+                    print(f"{label:<30} {fmt:>4} {render_fps:7.1f} {encode_fps:7.1f} {bound:7.1f} "
+                          f"{args.frames / e2e:7.1f} {steady:7.1f} {steady / bound:12.2f} {startup:7.2f}", flush=True)
         if args.memory:
             small, large = peak_rss_mb(100, tmp), peak_rss_mb(10_000, tmp)
             print(f"peak RSS mp4 128x128: 100 frames {small:.0f} MB, 10,000 frames {large:.0f} MB "
