@@ -48,12 +48,15 @@ def camera_matrices(
     hull: np.ndarray,
     aspect: float,
     phases: np.ndarray,
+    depth_points: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """View matrices (F, 4, 4) and one projection (4, 4) for the frames at ``phases``.
 
     hull : (P, 3) world-space points whose convex hull holds the model over the whole render;
         the auto camera keeps all of them in view (the frustum is convex, so then the model is)
     phases : (F,) float64 in [0, 1), each frame's position in the sequence (drives --turntable)
+    depth_points : (Q, 3) more points to keep between the near and far planes without framing
+        them (the floor's rim, with --ground)
     """
     hull = np.asarray(hull, dtype=np.float64)
     lo, hi = hull.min(axis=0), hull.max(axis=0)
@@ -75,7 +78,10 @@ def camera_matrices(
 
     reach = np.linalg.norm(eyes - center, axis=-1)
     near = max(float(np.min(reach)) - radius, radius * 1e-3) * 0.9
-    far = (float(np.max(reach)) + radius) * 1.1
+    far = float(np.max(reach)) + radius
+    if depth_points is not None:
+        far = max(far, float(np.max(np.linalg.norm(eyes[:, None] - depth_points[None], axis=-1))))
+    far *= 1.1
     views = look_at(eyes, np.broadcast_to(target, eyes.shape), np.broadcast_to(up, eyes.shape))
     return views, perspective(spec.fov, aspect, near, far)
 

@@ -160,12 +160,13 @@ def prepare(job: RenderJob, asset: Asset | None = None) -> Shot:
     if not stage.slots:
         raise OptionError(f"{asset.path}: the scene has no meshes to render")
     hull = _hull(asset, timeline, stage, plan)
-    views, projection = camera_matrices(job.camera, hull, job.image.width / job.image.height,
-                                        np.arange(plan.total) / plan.total)
     ground = None
     if job.image.ground:
         lo, hi = hull.min(axis=0), hull.max(axis=0)
         ground = Ground(float(lo[1]), tuple((lo + hi) / 2), float(np.linalg.norm(hi - lo) / 2))
+    views, projection = camera_matrices(job.camera, hull, job.image.width / job.image.height,
+                                        np.arange(plan.total) / plan.total,
+                                        depth_points=ground.rim() if ground else None)
     return Shot(asset, model_label(asset, job.model), timeline, plan, stage, views, projection.astype(np.float32),
                 background, ground=ground)
 

@@ -81,3 +81,13 @@ def test_explicit_camera_is_used_as_given():
     spec = CameraSpec(position=(0.0, 1.0, 4.0), target=(0.0, 1.0, 0.0), fov=40)
     views, _ = camera_matrices(spec, CUBE, 1.0, np.zeros(1))
     np.testing.assert_allclose(views[0] @ [0, 1, 0, 1], [0, 0, -4, 1], atol=1e-12)
+
+
+def test_depth_points_stay_before_the_far_plane_without_changing_the_framing():
+    floor = np.array([[0.0, -1.0, -30.0], [30.0, -1.0, 0.0]])  # far behind and beside the cube
+    spec = CameraSpec(azimuth=0, elevation=10)
+    plain_views, plain_proj = camera_matrices(spec, CUBE, 1.0, np.zeros(1))
+    views, proj = camera_matrices(spec, CUBE, 1.0, np.zeros(1), depth_points=floor)
+    np.testing.assert_array_equal(views, plain_views)
+    assert (np.abs(project(views[0], proj, floor)[:, 2]) < 1).all()
+    assert (np.abs(project(plain_views[0], plain_proj, floor)[:, 2]) >= 1).any()

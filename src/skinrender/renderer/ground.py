@@ -15,7 +15,6 @@ from skinrender.renderer.scene import Ground
 # Must match KEY_DIRECTION in shaders/include/lighting.glsl: towards the key light, view space.
 KEY_DIRECTION_VIEW = np.array([0.5, 0.6, 0.6]) / np.linalg.norm([0.5, 0.6, 0.6])
 MIN_LIGHT_ELEVATION = 0.35  # least y of the world light direction: the shadow stays near the model
-FLOOR_SCALE = 4.0  # floor disc radius in model bounding radii
 SHADOW_MAP_SIZE = 512
 SHADOW_MAP_UNIT = 5  # after the renderer's units 0-4 (palette, morphs, material textures)
 
@@ -96,7 +95,7 @@ class GroundPass:
         program["u_projection"].write(_column_major(projection))
         program["u_light_matrix"].write(_column_major(self.light_matrix))
         program["u_floor"].value = (float(ground.center[0]), float(ground.height), float(ground.center[2]),
-                                    FLOOR_SCALE * float(ground.radius))
+                                    ground.REACH * float(ground.radius))
         self.shadow_map.use(location=SHADOW_MAP_UNIT)
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.BLEND)
         ctx.blend_func = (moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)  # premultiplied "over"

@@ -87,6 +87,15 @@ class Ground:
     center: tuple[float, float, float]
     radius: float
 
+    REACH = 2.4  # the floor disc's radius in model radii; it has faded into the background there
+
+    def rim(self, count: int = 16) -> np.ndarray:
+        """(count, 3) points on the floor's outer edge: the camera keeps them before its far plane."""
+        angle = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
+        reach = self.REACH * self.radius
+        x, _, z = self.center
+        return np.stack([x + reach * np.cos(angle), np.full(count, self.height), z + reach * np.sin(angle)], axis=-1)
+
 
 @dataclass(frozen=True)
 class FrameInputs:

@@ -34,7 +34,7 @@ float key_visibility(vec3 world) {
 }
 
 void main() {
-    float alpha = 1.0 - smoothstep(0.45, 1.0, length(v_disc));
+    float alpha = 1.0 - smoothstep(0.15, 1.0, length(v_disc));
     if (alpha <= 0.0) {
         discard;  // keep the corners of the square out of the depth buffer
     }
