@@ -155,6 +155,9 @@ def prepare(job: RenderJob, asset: Asset | None = None) -> Shot:
         asset = load_model(job.model, job.limits)
     background = parse_colour(job.image.background)
     timeline = resolve_timeline(asset, job.timeline)
+    if job.time.loops is not None and len(timeline.entries) > 1:
+        raise OptionError(f"--loops {job.time.loops:g} repeats one clip seamlessly, but the timeline has "
+                          f"{len(timeline.entries)} entries; use --duration or --frames")
     plan = plan_frames(job.time, timeline_length(asset, timeline))
     stage = staging.build_stage(asset)
     if not stage.slots:

@@ -100,3 +100,9 @@ def test_pose_refuses_to_overwrite(strip, tmp_path, capsys):
     out.write_text("keep")
     assert main(["pose", strip, "--time", "0", "--out", str(out)]) == 2
     assert out.read_text() == "keep"
+
+
+def test_loops_of_a_multi_clip_timeline_are_refused(tmp_path, capsys):
+    model = str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
+    assert main([model, "--timeline", "bend@0, bend@0.5+0.2", "--loops", "1", "--out", str(tmp_path / "f/")]) == 2
+    assert "--loops 1 repeats one clip" in capsys.readouterr().err
