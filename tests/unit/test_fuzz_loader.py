@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from pathlib import Path
 
 import pytest
 from fixtures import builders
@@ -128,3 +129,23 @@ def test_fixtures_in_every_form_survive_field_deletion(tmp_path, form):
         except SkinrenderError:
             pass
     assert len(paths) > 100
+
+
+MODELS = Path(__file__).resolve().parents[3] / "shared" / "models"
+REAL = {name: (MODELS / name).read_bytes() for name in ("Fox.glb", "RiggedSimple.glb", "CesiumMan.glb")
+        if (MODELS / name).is_file()}
+
+
+@pytest.mark.models
+@pytest.mark.skipif(not REAL, reason=f"real-world models not present at {MODELS}")
+@FUZZ
+@given(data=st.data())
+def test_mutated_real_files(data):
+    # Real exporters' files, corrupted: bytes anywhere (header, JSON, images, BIN), then maybe cut short.
+    raw = bytearray(REAL[data.draw(st.sampled_from(sorted(REAL)), label="model")])
+    for _ in range(data.draw(st.integers(1, 8), label="edits")):
+        at = data.draw(st.integers(0, len(raw) - 1), label="offset")
+        raw[at] = data.draw(st.integers(0, 255), label="byte")
+    if data.draw(st.booleans(), label="truncate"):
+        raw = raw[: data.draw(st.integers(0, len(raw)), label="length")]
+    load_or_our_error(bytes(raw), ".glb")

@@ -1,4 +1,4 @@
-"""Every real-world model in /work/shared/models loads, with spot checks from its MANIFEST.md."""
+"""Every real-world model in ../shared/models (beside the checkout) loads, with spot checks from its MANIFEST.md."""
 
 from __future__ import annotations
 
