@@ -169,4 +169,17 @@ def test_non_finite_positions_and_inverse_binds_are_invalid(tmp_path):
     with pytest.raises(GltfValidationError) as info:
         load_edited(tmp_path, lambda doc: None, blob_edit)
     assert info.value.issues == [("skins[0].inverseBindMatrices", "contains values that are not finite"),
-                                 ("meshes[0].primitives[0].attributes.POSITION", "1 vertices are not finite")]
+                                 ("meshes[0].primitives[0].attributes.POSITION",
+                                  "1 vertices have values that are not finite (NaN or infinity)")]
+
+
+def test_non_finite_weights_are_invalid(tmp_path):
+    # NaN weights used to reach the weight normalisation (found by a long fuzz run)
+    gltf = builders.two_bone_strip()
+    doc, blob = builders.as_dict(gltf), bytearray(gltf.binary_blob())
+    weights = doc["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"]
+    write_accessor(doc, blob, weights, np.float32([[np.nan, np.inf, 0, 0]]))
+    with pytest.raises(GltfValidationError) as info:
+        load_asset(builders.save_dict(doc, bytes(blob), tmp_path, "w", "glb"))
+    assert info.value.issues == [("meshes[0].primitives[0].attributes.WEIGHTS_0",
+                                  "1 vertices have values that are not finite (NaN or infinity)")]

@@ -115,12 +115,6 @@ class AccessorReader:
             self._cache[index] = out
         return self._cache[index]
 
-    def read_float64(self, index: int) -> np.ndarray:
-        """``read(index)`` widened to float64. A signalling NaN in the file raises the FPU's
-        invalid flag when widened; it is quiet here because callers reject non-finite values."""
-        with np.errstate(invalid="ignore"):
-            return self.read(index).astype(np.float64)
-
     def _decode(self, index: int) -> np.ndarray:
         acc = self._root["accessors"][index]
         ctype, count, type_name = acc["componentType"], acc["count"], acc["type"]

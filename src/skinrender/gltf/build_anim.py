@@ -40,8 +40,8 @@ def _channel(root, reader, anim, a, c, channel, sorted_index, issues, warnings) 
     where = f"animations[{a}].samplers[{s}]"
     interpolation = sampler.get("interpolation", "LINEAR")
     path = channel["target"]["path"]
-    times = reader.read_float64(sampler["input"])[:, 0]
-    values = reader.read_float64(sampler["output"])
+    times = reader.read(sampler["input"])[:, 0].astype(np.float64)
+    values = reader.read(sampler["output"]).astype(np.float64)
     keys = len(times)
     width = values.size // (keys * (3 if interpolation == "CUBICSPLINE" else 1))
     values = values.reshape((keys, 3, width) if interpolation == "CUBICSPLINE" else (keys, width))

@@ -83,8 +83,6 @@ def _primitive(root, reader, prim, where, skins, issues, warnings) -> Primitive:
     attrs = prim["attributes"]
     positions = _float(reader, attrs["POSITION"])
     count = len(positions)
-    if not np.isfinite(positions).all():
-        issues.append((f"{where}.attributes.POSITION", f"{int((~np.isfinite(positions)).any(1).sum())} vertices are not finite"))
     texcoords = []
     while f"TEXCOORD_{len(texcoords)}" in attrs:
         texcoords.append(_float(reader, attrs[f"TEXCOORD_{len(texcoords)}"]))
@@ -96,6 +94,7 @@ def _primitive(root, reader, prim, where, skins, issues, warnings) -> Primitive:
         sets = ["0", "1"] if "JOINTS_1" in attrs else ["0"]
         joints = np.concatenate([reader.read(attrs["JOINTS_" + n]) for n in sets], 1).astype(np.uint16)
         weights = np.concatenate([reader.read(attrs["WEIGHTS_" + n]) for n in sets], 1).astype(np.float32)
+        _check_finite(weights, f"{where}.attributes.WEIGHTS_0", issues)
         weights = frozen_array(normalise_weights(weights, f"{where}.attributes.WEIGHTS_0", warnings))
         joints = frozen_array(_check_joints(joints, weights, skins, where, issues, warnings))
 
@@ -120,10 +119,17 @@ def _primitive(root, reader, prim, where, skins, issues, warnings) -> Primitive:
         morph_positions = frozen_array(_deltas(reader, targets, "POSITION", count))
         if any("NORMAL" in t for t in targets):
             morph_normals = frozen_array(_deltas(reader, targets, "NORMAL", count))
+    normals, tangents = _float(reader, attrs.get("NORMAL")), _float(reader, attrs.get("TANGENT"))
+    named = [("POSITION", positions), ("NORMAL", normals), ("TANGENT", tangents), ("COLOR_0", colors)]
+    named += [(f"TEXCOORD_{i}", t) for i, t in enumerate(texcoords)]
+    for name, values in named:
+        _check_finite(values, f"{where}.attributes.{name}", issues)
+    for name, deltas in (("POSITION", morph_positions), ("NORMAL", morph_normals)):
+        _check_finite(deltas, f"{where}.targets[*].{name}", issues)
     return Primitive(
         positions=positions,
-        normals=_float(reader, attrs.get("NORMAL")),
-        tangents=_float(reader, attrs.get("TANGENT")),
+        normals=normals,
+        tangents=tangents,
         texcoords=tuple(texcoords),
         colors=colors,
         joints=joints,
@@ -133,6 +139,13 @@ def _primitive(root, reader, prim, where, skins, issues, warnings) -> Primitive:
         morph_normals=morph_normals,
         material=prim.get("material"),
     )
+
+
+def _check_finite(values: np.ndarray | None, where: str, issues: Issues) -> None:
+    """A NaN or infinity in vertex data would draw garbage or nothing: report it, never render it."""
+    if values is not None and not np.isfinite(values).all():
+        bad = int((~np.isfinite(values)).reshape(-1, values.shape[-1]).any(axis=1).sum())
+        issues.append((where, f"{bad} vertices have values that are not finite (NaN or infinity)"))
 
 
 def _deltas(reader: AccessorReader, targets: list[dict], name: str, count: int) -> np.ndarray:

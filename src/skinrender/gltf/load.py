@@ -50,17 +50,20 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
     reader = AccessorReader(root, buffers, doc.path, limits)
 
     issues: list[tuple[str, str]] = []
-    nodes = build_nodes(root, warnings)
-    skins = _build_skins(root, reader, nodes)
-    issues += [(f"skins[{s}].inverseBindMatrices", "contains values that are not finite")
-               for s, skin in enumerate(skins) if not np.isfinite(skin.inverse_bind).all()]
-    instances = _build_instances(root, nodes)
-    bound: dict[int, list[tuple[int, int]]] = {}
-    for inst in instances:
-        if inst.skin is not None:
-            bound.setdefault(inst.mesh, []).append((inst.skin, len(skins[inst.skin].joints)))
-    meshes = build_meshes(root, reader, bound, issues, warnings)
-    clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
+    # The file's numbers may hold NaN or infinity (signalling NaNs too): the builders report them as
+    # issues, so arithmetic on them on the way there must not raise floating-point warnings first.
+    with np.errstate(all="ignore"):
+        nodes = build_nodes(root, warnings)
+        skins = _build_skins(root, reader, nodes)
+        issues += [(f"skins[{s}].inverseBindMatrices", "contains values that are not finite")
+                   for s, skin in enumerate(skins) if not np.isfinite(skin.inverse_bind).all()]
+        instances = _build_instances(root, nodes)
+        bound: dict[int, list[tuple[int, int]]] = {}
+        for inst in instances:
+            if inst.skin is not None:
+                bound.setdefault(inst.mesh, []).append((inst.skin, len(skins[inst.skin].joints)))
+        meshes = build_meshes(root, reader, bound, issues, warnings)
+        clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
     if issues:
         raise GltfValidationError(doc.path, issues)
     return Asset(
@@ -104,7 +107,7 @@ def _build_skins(root: dict, reader: AccessorReader, nodes: Nodes) -> tuple[Skin
         joints = nodes.sorted_index[np.asarray(skin["joints"], dtype=np.int64)].astype(np.int32)
         if "inverseBindMatrices" in skin:
             # Column-major in the file: reshape gives the transpose of each matrix.
-            ibm = reader.read_float64(skin["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1)
+            ibm = reader.read(skin["inverseBindMatrices"]).astype(np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)
         else:
             ibm = np.broadcast_to(np.eye(4), (len(joints), 4, 4)).copy()
         skins.append(Skin(skin.get("name") or f"skin_{s}", frozen_array(joints), frozen_array(ibm)))
