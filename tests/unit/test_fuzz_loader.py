@@ -45,6 +45,17 @@ def load_or_our_error(data: bytes, suffix: str) -> None:
         os.unlink(path)
 
 
+def corrupted(data, original: bytes) -> bytes:
+    """Up to 8 bytes anywhere set to drawn values, then maybe cut short."""
+    raw = bytearray(original)
+    for _ in range(data.draw(st.integers(1, 8), label="edits")):
+        at = data.draw(st.integers(0, len(raw) - 1), label="offset")
+        raw[at] = data.draw(st.integers(0, 255), label="byte")
+    if data.draw(st.booleans(), label="truncate"):
+        raw = raw[: data.draw(st.integers(0, len(raw)), label="length")]
+    return bytes(raw)
+
+
 def json_paths(value, prefix=()):
     """Every (path tuple) inside a JSON value, containers included."""
     out = [prefix]
@@ -88,13 +99,7 @@ def test_mutated_json_fields(source, data):
 @given(source=st.sampled_from(sorted(SOURCES)), data=st.data())
 def test_mutated_glb_bytes(source, data):
     doc, blob = SOURCES[source]
-    raw = bytearray(builders.glb_bytes(doc, blob))
-    for _ in range(data.draw(st.integers(1, 8), label="edits")):
-        at = data.draw(st.integers(0, len(raw) - 1), label="offset")
-        raw[at] = data.draw(st.integers(0, 255), label="byte")
-    if data.draw(st.booleans(), label="truncate"):
-        raw = raw[: data.draw(st.integers(0, len(raw)), label="length")]
-    load_or_our_error(bytes(raw), ".glb")
+    load_or_our_error(corrupted(data, builders.glb_bytes(doc, blob)), ".glb")
 
 
 @FUZZ
@@ -142,10 +147,4 @@ REAL = {name: (MODELS / name).read_bytes() for name in ("Fox.glb", "RiggedSimple
 @given(data=st.data())
 def test_mutated_real_files(data):
     # Real exporters' files, corrupted: bytes anywhere (header, JSON, images, BIN), then maybe cut short.
-    raw = bytearray(REAL[data.draw(st.sampled_from(sorted(REAL)), label="model")])
-    for _ in range(data.draw(st.integers(1, 8), label="edits")):
-        at = data.draw(st.integers(0, len(raw) - 1), label="offset")
-        raw[at] = data.draw(st.integers(0, 255), label="byte")
-    if data.draw(st.booleans(), label="truncate"):
-        raw = raw[: data.draw(st.integers(0, len(raw)), label="length")]
-    load_or_our_error(bytes(raw), ".glb")
+    load_or_our_error(corrupted(data, REAL[data.draw(st.sampled_from(sorted(REAL)), label="model")]), ".glb")
