@@ -130,7 +130,7 @@ class Shot:
     timeline: Timeline
     plan: FramePlan
     stage: staging.Stage
-    views: np.ndarray  # (total, 4, 4) one view per frame of the full sequence
+    views: np.ndarray  # (total, 4, 4) float32, one view per frame of the full sequence
     projection: np.ndarray  # (4, 4) float32
     background: tuple[float, float, float, float]  # linear RGBA
     sample_seconds: float = 0.0
@@ -145,7 +145,7 @@ class Shot:
             draws = staging.frame_draws(self.asset, self.stage, weights)
             self.sample_seconds += time.perf_counter() - t0
             for k, index in enumerate(chunk):
-                yield FrameInputs(matrices[k], self.views[index].astype(np.float32), self.projection, draws[k],
+                yield FrameInputs(matrices[k], self.views[index], self.projection, draws[k],
                                   ground=self.ground)
 
 
@@ -170,7 +170,8 @@ def prepare(job: RenderJob, asset: Asset | None = None) -> Shot:
     views, projection = camera_matrices(job.camera, hull, job.image.width / job.image.height,
                                         np.arange(plan.total) / plan.total,
                                         depth_points=ground.rim() if ground else None)
-    return Shot(asset, model_label(asset, job.model), timeline, plan, stage, views, projection.astype(np.float32),
+    return Shot(asset, model_label(asset, job.model), timeline, plan, stage, views.astype(np.float32),
+                projection.astype(np.float32),
                 background, ground=ground)
 
 
