@@ -10,6 +10,7 @@ import OpenEXR
 import pytest
 
 from skinrender.errors import EnvironmentFileError
+from skinrender.golden.compare import Thresholds, compare_images
 from skinrender.renderer.environment import equirect_directions
 from skinrender.renderer.film import FilmLook, tonemap
 from skinrender.renderer.lighting import Lighting
@@ -168,6 +169,27 @@ def test_irradiance_per_vertex_matches_the_per_pixel_path(gl_ctx):
         render(gl_ctx, [flipped], film=LINEAR_NONE)[SIZE // 2, SIZE // 2, :3].mean()
         < 0.5 * images["front"][SIZE // 2, SIZE // 2].mean()
     )
+
+
+def with_white_metallic_roughness_map(mesh: MeshData) -> MeshData:
+    """The same material read through a metallic-roughness texture of 1s: the mip chain's path."""
+    white = TextureData(np.full((1, 1, 4), 255, np.uint8), srgb=False)
+    material = replace(mesh.material, metallic_roughness_texture=TextureSlot(white))
+    return replace(mesh, material=material, texcoords=(np.zeros((len(mesh.positions), 2), np.float32),))
+
+
+@pytest.mark.parametrize("metallic", [0.0, 1.0])
+@pytest.mark.parametrize("roughness", [0.0, 0.1, 0.35, 0.6, 1.0])
+def test_a_constant_roughness_reflects_what_the_mip_chain_gives(gl_ctx, roughness, metallic):
+    # A draw of one roughness reads a cube made for it and the BRDF table's row (ibl.py); the same
+    # material with a metallic-roughness texture of 1s reads the equirect mip chain and the table
+    # texture: the studio's soft boxes and the Fresnel rim must look the same in both.
+    ball = sphere(MaterialData(base_color=(0.9, 0.6, 0.3, 1.0), metallic=metallic, roughness=roughness))
+    cube = render(gl_ctx, [ball], output="srgb8")
+    chain = render(gl_ctx, [with_white_metallic_roughness_map(ball)], output="srgb8")
+    assert (cube[..., :3].max(-1) > 16).mean() > 0.15  # the sphere is there and lit
+    metrics = compare_images(chain, cube, Thresholds())
+    assert metrics.passed, metrics.describe(Thresholds())
 
 
 def test_exposure_plus_one_ev_doubles_the_linear_light(gl_ctx):

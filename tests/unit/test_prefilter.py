@@ -10,19 +10,24 @@ import pytest
 
 from skinrender.renderer import prefilter
 from skinrender.renderer.environment import (
+    cube_directions,
     direction_to_uv,
     equirect_directions,
     studio_environment,
 )
 from skinrender.renderer.prefilter import (
     BASE_WIDTH,
+    LUT_SIZE,
     SPECULAR_LEVELS,
     brdf_lut,
+    brdf_row,
     downsample_to,
     environment_key,
+    sample_equirect,
     sh_irradiance,
     sh_irradiance_coefficients,
     smith_ggx_visibility,
+    specular_at,
     split_sum_brdf,
 )
 
@@ -42,6 +47,51 @@ def test_equirect_directions_and_uv_are_inverse_and_follow_the_documented_layout
         direction_to_uv(np.array([[0, 0, -1.0], [1.0, 0, 0], [-1.0, 0, 0]]))[0], [0.5, 0.75, 0.25]
     )
     assert d[0, 0, 1] > 0.98
+
+
+def cube_texel(d: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(face, row, column) a GL cube map samples along unit directions: the spec's table of major
+    axes (sc, tc, ma per face), written out independently of environment.py's."""
+    x, y, z = d[:, 0], d[:, 1], d[:, 2]
+    table = [(-z, -y, x), (z, -y, -x), (x, z, y), (x, -z, -y), (x, -y, z), (-x, -y, -z)]
+    face = np.where(
+        (np.abs(x) >= np.abs(y)) & (np.abs(x) >= np.abs(z)),
+        np.where(x > 0, 0, 1),
+        np.where(np.abs(y) >= np.abs(z), np.where(y > 0, 2, 3), np.where(z > 0, 4, 5)),
+    )
+    sc, tc, ma = (np.choose(face, [row[k] for row in table]) for k in range(3))
+    s, t = (sc / ma + 1) / 2, (tc / ma + 1) / 2
+    return face, np.minimum(t * size, size - 1).astype(int), np.minimum(s * size, size - 1).astype(int)
+
+
+def test_cube_directions_are_where_gl_samples_each_texel():
+    size = 8
+    directions = cube_directions(size)
+    assert directions.shape == (6, size, size, 3)
+    np.testing.assert_allclose(np.linalg.norm(directions, axis=-1), 1.0)
+    face, row, column = cube_texel(directions.reshape(-1, 3), size)
+    expected = np.indices((6, size, size)).reshape(3, -1)
+    np.testing.assert_array_equal(np.stack([face, row, column]), expected)
+    # Face centres on the axes, in GL's order +x, -x, +y, -y, +z, -z.
+    centres = cube_directions(2).mean(axis=(1, 2))
+    np.testing.assert_allclose(
+        centres / np.linalg.norm(centres, axis=-1, keepdims=True),
+        np.vstack([np.eye(3), -np.eye(3)])[[0, 3, 1, 4, 2, 5]],
+        atol=1e-12,
+    )
+
+
+def test_specular_at_a_roughness_blends_the_two_levels_beside_it():
+    levels = prefilter.prefiltered_environment(("studio",)).specular
+    d = unit_vectors(500, seed=3)
+    step = 1.0 / (len(levels) - 1)
+    for k in (0, 2, len(levels) - 1):  # on a level: that level's bilinear lookup, exactly
+        np.testing.assert_allclose(specular_at(levels, k * step, d), sample_equirect(levels[k], d), rtol=1e-6)
+    quarter = specular_at(levels, 1.25 * step, d)
+    np.testing.assert_allclose(
+        quarter, 0.75 * sample_equirect(levels[1], d) + 0.25 * sample_equirect(levels[2], d), rtol=1e-5
+    )
+    np.testing.assert_allclose(specular_at(levels, 7.0, d), sample_equirect(levels[-1], d), rtol=1e-6)  # clamped
 
 
 def test_sh_irradiance_of_a_constant_environment_is_that_constant():
@@ -137,6 +187,17 @@ def test_brdf_lut_known_points():
     n_dot_v = np.array([0.2, 0.6, 1.0])
     fresnel = (1.0 - n_dot_v) ** 5
     np.testing.assert_allclose(split_sum_brdf(n_dot_v, 0.0), np.stack([1.0 - fresnel, fresnel], -1), atol=1e-3)
+
+
+@pytest.mark.parametrize("roughness", [0.0, 0.004, 0.3, 0.5 + 0.5 / LUT_SIZE, 0.77, 1.0])
+def test_brdf_row_is_the_tables_bilinear_lookup_at_one_roughness(roughness):
+    lut = brdf_lut()
+    # A bilinear, clamp-to-edge lookup at every column centre, written out here: the column weights
+    # are 0 or 1 there, so only the rows blend.
+    y = min(max(roughness * LUT_SIZE - 0.5, 0.0), LUT_SIZE - 1.0)
+    below, above = int(np.floor(y)), min(int(np.floor(y)) + 1, LUT_SIZE - 1)
+    expected = lut[below] + (lut[above] - lut[below]) * (y - below)
+    np.testing.assert_allclose(brdf_row(lut, roughness), expected, rtol=1e-6, atol=1e-7)
 
 
 def test_brdf_lut_layout_rows_are_roughness_columns_are_n_dot_v():

@@ -30,6 +30,27 @@ def equirect_directions(height: int, width: int) -> np.ndarray:
     return np.stack([x, y, z], axis=-1)
 
 
+# The faces of an OpenGL cube map in layer order (+x, -x, +y, -y, +z, -z): the direction through
+# face coordinates (sc, tc) in [-1, 1], as the GL spec's table of major axes defines them.
+_CUBE_FACES = (
+    lambda sc, tc: (np.ones_like(sc), -tc, -sc),
+    lambda sc, tc: (-np.ones_like(sc), -tc, sc),
+    lambda sc, tc: (sc, np.ones_like(sc), tc),
+    lambda sc, tc: (sc, -np.ones_like(sc), -tc),
+    lambda sc, tc: (sc, -tc, np.ones_like(sc)),
+    lambda sc, tc: (-sc, -tc, -np.ones_like(sc)),
+)
+
+
+def cube_directions(size: int) -> np.ndarray:
+    """(6, size, size, 3) float64 unit direction through the centre of each texel of a cube map's
+    faces, in GL's layer order; row j of a face is t = (j + 0.5) / size, column i is s."""
+    centres = (np.arange(size) + 0.5) / size * 2.0 - 1.0
+    tc, sc = np.meshgrid(centres, centres, indexing="ij")
+    faces = np.stack([np.stack(face(sc, tc), axis=-1) for face in _CUBE_FACES])
+    return faces / np.linalg.norm(faces, axis=-1, keepdims=True)
+
+
 def direction_to_uv(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Equirect texture coordinates (u right, v down from the top, both in [0, 1]) of unit directions."""
     d = np.asarray(directions)

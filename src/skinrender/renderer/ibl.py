@@ -1,5 +1,11 @@
 """The GL half of image-based lighting: the prefiltered environment and the BRDF table as textures,
 and the uniforms of ibl.glsl and tonemap.glsl (prefilter.py is the pure half).
+
+Draws whose roughness is one constant (no metallic-roughness texture: most characters) take a
+cheaper path with the same light: a cube map prefiltered for exactly that roughness, read once
+bilinearly, and the BRDF table's row for it as uniforms. Others read the equirect mip chain
+(trilinear, at the roughness of each fragment) and the whole table. On llvmpipe this halves the
+cost of the environment's specular light in a lit frame.
 """
 
 from __future__ import annotations
@@ -8,13 +14,10 @@ import moderngl
 import numpy as np
 
 from skinrender.renderer import units
+from skinrender.renderer.environment import cube_directions
 from skinrender.renderer.film import FilmLook
 from skinrender.renderer.lighting import Lighting
-from skinrender.renderer.prefilter import (
-    brdf_lut,
-    environment_key,
-    prefiltered_environment,
-)
+from skinrender.renderer.prefilter import brdf_lut, brdf_row, environment_key, prefiltered_environment, specular_at
 
 
 def environment_from_view(view: np.ndarray, rotation_degrees: float) -> np.ndarray:
@@ -30,8 +33,15 @@ def environment_from_view(view: np.ndarray, rotation_degrees: float) -> np.ndarr
     return (turn.T @ rotation.T).astype(np.float32)
 
 
-def _rgba16f(image: np.ndarray) -> bytes:
-    rgba = np.ones((*image.shape[:2], 4), dtype=np.float16)
+GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
+# A draw of one constant roughness reads a cube level made for it; roughness is rounded to the 8
+# bits a texture would give it, so a renderer keeps at most this many (1.5 MB each at most).
+ROUGHNESS_STEPS = 255
+
+
+def _rgba32f(image: np.ndarray) -> bytes:
+    # 32-bit floats, not 16: llvmpipe filters them faster (no half-float unpacking), at 1.4 MB more.
+    rgba = np.ones((*image.shape[:-1], 4), dtype=np.float32)
     rgba[..., :3] = image
     return rgba.tobytes()
 
@@ -42,36 +52,53 @@ class EnvironmentLight:
     def __init__(self, ctx: moderngl.Context, lighting: Lighting, film: FilmLook) -> None:
         self.lighting = lighting
         self.film = film
+        self._ctx = ctx
         prefiltered = prefiltered_environment(environment_key(lighting.environment))
-        levels = prefiltered.specular
+        levels = self._levels = prefiltered.specular
         self.max_lod = float(len(levels) - 1)
         self._sh = np.ascontiguousarray(prefiltered.sh, dtype=np.float32).tobytes()
+        self._cubes: dict[int, moderngl.TextureCube] = {}
         height, width = levels[0].shape[:2]
-        self.texture = ctx.texture((width, height), 4, _rgba16f(levels[0]), dtype="f2")
+        self.texture = ctx.texture((width, height), 4, _rgba32f(levels[0]), dtype="f4")
         try:
             # Allocates and sets GL_TEXTURE_MAX_LEVEL; the levels are then replaced by the prefiltered ones.
             self.texture.build_mipmaps(0, len(levels) - 1)
             for level, image in enumerate(levels[1:], start=1):
-                self.texture.write(_rgba16f(image), level=level)
+                self.texture.write(_rgba32f(image), level=level)
             self.texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
             self.texture.repeat_x, self.texture.repeat_y = True, False  # u wraps around, v stops at the poles
-            lut = brdf_lut()
+            lut = self._lut = brdf_lut()
             self.lut = ctx.texture(
-                lut.shape[1::-1], 2, np.ascontiguousarray(lut, dtype=np.float16).tobytes(), dtype="f2"
+                lut.shape[1::-1], 2, np.ascontiguousarray(lut, dtype=np.float32).tobytes(), dtype="f4"
             )
         except Exception:
             self.texture.release()
             raise
+        ctx.enable_direct(GL_TEXTURE_CUBE_MAP_SEAMLESS)  # bilinear filtering reads across cube faces
         self.lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.lut.repeat_x = self.lut.repeat_y = False
 
+    def _cube(self, roughness: float) -> moderngl.TextureCube:
+        """The cube map of the prefiltered light for one roughness, made on first use: the face size
+        of the sharper mip level it blends (a quarter of its width), so it is as sharp as the chain."""
+        step = round(min(max(roughness, 0.0), 1.0) * ROUGHNESS_STEPS)
+        cube = self._cubes.get(step)
+        if cube is None:
+            levels = self._levels
+            face = levels[int(step / ROUGHNESS_STEPS * (len(levels) - 1))].shape[1] // 4
+            radiance = specular_at(levels, step / ROUGHNESS_STEPS, cube_directions(face))
+            cube = self._cubes[step] = self._ctx.texture_cube((face, face), 4, _rgba32f(radiance), dtype="f4")
+        return cube
+
     def use(self) -> None:
-        """Bind the textures to their units (once per frame)."""
-        self.texture.use(location=units.ENVIRONMENT)
+        """Bind the BRDF table to its unit (once per frame)."""
         self.lut.use(location=units.BRDF_LUT)
 
-    def bind(self, program: moderngl.Program, view: np.ndarray) -> None:
-        """Set the environment and film-look uniforms of ``program`` for camera ``view``."""
+    def bind(self, program: moderngl.Program, view: np.ndarray, roughness: float | None = None) -> None:
+        """Set the environment and film-look uniforms of ``program`` for camera ``view`` and bind its
+        specular light: for ``roughness`` (programs with CONSTANT_ROUGHNESS) the cube made for it
+        and the BRDF table's row, else the mip chain and the whole table."""
+        (self.texture if roughness is None else self._cube(roughness)).use(location=units.ENVIRONMENT)
         values = {
             "u_environment": units.ENVIRONMENT,
             "u_brdf_lut": units.BRDF_LUT,
@@ -86,6 +113,9 @@ class EnvironmentLight:
         sh = program.get("u_sh", None)
         if isinstance(sh, moderngl.Uniform):
             sh.write(self._sh[: 12 * sh.array_length])  # the compiler may drop trailing unread entries
+        row = program.get("u_brdf_row", None)
+        if isinstance(row, moderngl.Uniform) and roughness is not None:
+            row.write(brdf_row(self._lut, roughness).tobytes())
         matrix = program.get("u_environment_from_view", None)
         if isinstance(matrix, moderngl.Uniform):
             matrix.write(environment_from_view(view, self.lighting.rotation).T.tobytes())
@@ -93,3 +123,6 @@ class EnvironmentLight:
     def release(self) -> None:
         self.texture.release()
         self.lut.release()
+        for cube in self._cubes.values():
+            cube.release()
+        self._cubes.clear()

@@ -11,6 +11,7 @@ import numpy as np
 
 from skinrender.errors import ResourceLimitError
 from skinrender.options import SHADE_MODES
+from skinrender.renderer.prefilter import LUT_SIZE
 from skinrender.renderer.scene import MIRRORED_REPEAT, Draw, FrameInputs, MeshData
 
 # moderngl attribute formats of what pack_vertex_data returns, by attribute name.
@@ -178,6 +179,10 @@ def mesh_defines(mesh: MeshData, shade: str) -> dict[str, object]:
                 defines[f"{key}_MIRROR"] = f"bvec2({str(mirror[0]).lower()}, {str(mirror[1]).lower()})"
     if shade == "lit" and "HAS_NORMALS" in defines and "HAS_NORMAL_TEXTURE" not in defines:
         defines["VERTEX_IRRADIANCE"] = None  # the shading normal is the vertex normal: SH per vertex
+    if shade == "lit" and "HAS_METALLIC_ROUGHNESS_TEXTURE" not in defines:
+        # The reflection from a cube made for that roughness and the BRDF table's row for it (ibl.py).
+        defines["CONSTANT_ROUGHNESS"] = None
+        defines["BRDF_COLUMNS"] = LUT_SIZE
     orm = material.occlusion_texture
     if "HAS_OCCLUSION_TEXTURE" in defines and "HAS_METALLIC_ROUGHNESS_TEXTURE" in defines and orm is not None:
         # The usual packing (occlusion R, roughness G, metal B of one image): one fetch for both.

@@ -86,6 +86,19 @@ def prefilter(radiance: np.ndarray) -> PrefilteredEnvironment:
     return PrefilteredEnvironment(tuple(levels), sh_irradiance_coefficients(sh_map))
 
 
+def specular_at(levels: tuple[np.ndarray, ...], roughness: float, directions: np.ndarray) -> np.ndarray:
+    """(..., 3) float32 prefiltered radiance along unit ``directions`` for one ``roughness``: the
+    mip chain's trilinear lookup (level ``roughness * (L - 1)``, a blend of the two levels beside
+    it), the numpy twin of the shader's textureLod on the chain."""
+    lod = float(np.clip(roughness, 0.0, 1.0)) * (len(levels) - 1)
+    low = min(int(np.floor(lod)), len(levels) - 1)
+    fraction = lod - low
+    radiance = sample_equirect(levels[low], directions)
+    if fraction > 0.0:
+        radiance = radiance * (1.0 - fraction) + sample_equirect(levels[low + 1], directions) * fraction
+    return radiance.astype(np.float32)
+
+
 def downsample_to(image: np.ndarray, width: int) -> np.ndarray:
     """An (H, 2H, C) equirect map as (width / 2, width, C): box-filtered by the whole factor when
     it is a multiple of ``width`` wide (1k, 2k, 4k maps), bilinearly resampled to one first otherwise."""
@@ -248,6 +261,14 @@ def smith_ggx_visibility(
     gv = n_dot_l * np.sqrt(n_dot_v * n_dot_v * (1.0 - a2) + a2)
     gl = n_dot_v * np.sqrt(n_dot_l * n_dot_l * (1.0 - a2) + a2)
     return 0.5 / np.maximum(gv + gl, 1e-12)
+
+
+def brdf_row(lut: np.ndarray, roughness: float) -> np.ndarray:
+    """(columns, 2) float32: the row of :func:`brdf_lut` at one roughness, interpolated between
+    the rows beside it as a bilinear lookup would (clamped at the first and last row centre)."""
+    y = float(np.clip(np.clip(roughness, 0.0, 1.0) * len(lut) - 0.5, 0.0, len(lut) - 1))
+    low = min(int(y), len(lut) - 2)
+    return (lut[low] * (1.0 - (y - low)) + lut[low + 1] * (y - low)).astype(np.float32)
 
 
 def split_sum_brdf(n_dot_v: np.ndarray, roughness: float, samples: int = LUT_SAMPLES) -> np.ndarray:

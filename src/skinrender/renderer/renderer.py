@@ -165,7 +165,7 @@ class Renderer:
                 if id(texture) not in self._textures:
                     self._textures[id(texture)] = (texture, image_texture(self._ctx, texture))
             # Compile now, so shader errors surface at upload rather than mid-render.
-            self._program(mesh)
+            self._program(self._defines(mesh))
         self._upload_joint_colors(max((m.matrices_needed for m in self._meshes), default=1))
         self._uploaded = meshes
 
@@ -187,10 +187,13 @@ class Renderer:
             texture.release()
         self._meshes, self._textures, self._uploaded = [], {}, None
 
-    def _program(self, mesh: MeshData) -> moderngl.Program:
+    def _defines(self, mesh: MeshData) -> dict[str, object]:
         defines = {**mesh_defines(mesh, self.shade), **self._film_defines}
         if self.settings.heat_joints is not None:
             defines["HEAT_JOINT"] = None
+        return defines
+
+    def _program(self, defines: dict[str, object]) -> moderngl.Program:
         program = self._programs.get(VERTEX_STAGE, FRAGMENT_STAGE, defines)
         self._bind_sampler_units(program)
         return program
@@ -267,13 +270,15 @@ class Renderer:
             mesh = self._meshes[draw.mesh]
             material = mesh.mesh.material
             blended = material.alpha_mode == "BLEND"
-            program = self._program(mesh.mesh)
+            defines = self._defines(mesh.mesh)
+            program = self._program(defines)
             _set_matrix(program, "u_view", view)
             _set_matrix(program, "u_projection", projection)
             self._set_draw_uniforms(program, mesh, draw, offsets[i])
             self._set_material(program, mesh.mesh)
             if self._environment is not None:
-                self._environment.bind(program, frame.view)
+                roughness = float(material.roughness) if "CONSTANT_ROUGHNESS" in defines else None
+                self._environment.bind(program, frame.view, roughness)
             # Drawn upside down (see targets.py): the flipped projection turns the winding, hence
             # "cw" for front faces, and a mirroring model matrix turns it back (front and back
             # faces, so culling and two-sided lighting, follow).
