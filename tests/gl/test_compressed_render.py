@@ -67,13 +67,14 @@ def test_compressed_strip_renders_like_the_original(tmp_path, variant):
         )
 
 
-def test_meshopt_morph_target_renders_like_the_original(tmp_path):
+@pytest.mark.parametrize("variant", ["morph_draco", "morph_meshopt"])
+def test_compressed_morph_target_renders_like_the_original(tmp_path, variant):
     original = builders.save(builders.morph_target(), tmp_path, "morph")
     camera = {"camera": (2.5, 1.5, 2.5), "target": (0.5, 0.5, 0.25)}
     for time in (0.0, 1.0):
         assert_same_picture(
             render(original, "lift", time, camera, "normals"),
-            render(COMPRESSED / "morph_meshopt.glb", "lift", time, camera, "normals"),
+            render(COMPRESSED / f"{variant}.glb", "lift", time, camera, "normals"),
             0.05,
         )
 

@@ -10,6 +10,7 @@ attributes (weights) to 12 over the attribute's range, so values may move by hal
 from __future__ import annotations
 
 import json
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import numpy as np
 import pytest
 
 from fixtures import builders
+from skinrender.anim.skin import morph
 from skinrender.errors import GltfValidationError
 from skinrender.gltf import Limits, load_asset
 from skinrender.gltf.document import read_document
@@ -345,16 +347,42 @@ def test_corrupt_draco_data_is_a_validation_error(tmp_path, fill):
         load_asset(save_edited(tmp_path, "strip_draco", edit))
 
 
-def test_draco_with_morph_targets_is_refused_with_the_path(tmp_path):
-    def edit(doc, blob):
-        prim = doc["meshes"][0]["primitives"][0]
-        prim["targets"] = [{"POSITION": prim["attributes"]["POSITION"]}]
-        doc["meshes"][0]["weights"] = [0.0]
+def _draco_method(name: str) -> int:
+    """The encoding method byte of the first Draco stream (after "DRACO", version, encoder type): 0 sequential, 1 edgebreaker."""
+    doc, blob = doc_and_blob(name)
+    view = doc["bufferViews"][_draco_ext(doc)["bufferView"]]
+    return blob[view.get("byteOffset", 0) + 8]
 
-    with pytest.raises(
-        GltfValidationError, match=r"meshes\[0\]\.primitives\[0\]\.targets: morph targets cannot be combined"
-    ):
-        load_asset(save_edited(tmp_path, "strip_draco", edit))
+
+def test_draco_morph_targets_apply_to_the_decoded_vertices_in_order(tmp_path):
+    # Morph targets stay plain accessors written in the decoded vertex order; gltf-transform keeps
+    # that order by encoding such primitives with Draco's sequential method (edgebreaker elsewhere).
+    assert (_draco_method("morph_draco"), _draco_method("strip_draco")) == (0, 1)
+    p = primitives(load_asset(builders.save(builders.morph_target(), tmp_path, "m")))[0]
+    q = primitives(load("morph_draco"))[0]
+    assert q.target_count == p.target_count == 1 and q.vertex_count == p.vertex_count
+    np.testing.assert_array_equal(q.indices, p.indices)  # sequential: no reordering of vertices or faces
+    step = (p.positions.max(0) - p.positions.min(0)).max() / (2**14 - 1)
+    weights = np.array([[0.0], [0.5], [1.0]])
+    (decoded, decoded_normals), (original, original_normals) = morph(q, weights), morph(p, weights)
+    np.testing.assert_allclose(decoded, original, atol=step / 2 + 1e-6)  # vertex i against vertex i
+    np.testing.assert_allclose(decoded_normals, original_normals, atol=4 / (2**10 - 1))
+    np.testing.assert_array_equal(original[2, 2], [1, 1, 1])  # the lift the builder documents reaches z = 1
+
+
+def test_a_draco_morph_target_of_the_wrong_count_exits_2_with_its_path(tmp_path, capsys):
+    from skinrender.cli import main
+
+    def edit(doc, blob):
+        target = doc["meshes"][0]["primitives"][0]["targets"][0]
+        doc["accessors"][target["POSITION"]]["count"] = 3
+
+    assert main(["info", str(save_edited(tmp_path, "morph_draco", edit))]) == 2
+    err = capsys.readouterr().err
+    assert re.search(
+        r"meshes\[0\]\.primitives\[0\]\.targets\[0\]\.POSITION: accessors\[\d+\] must be VEC3 with 4 elements", err
+    )
+    assert "Traceback" not in err
 
 
 def test_corrupt_compressed_files_exit_2_naming_the_json_path(tmp_path, capsys):

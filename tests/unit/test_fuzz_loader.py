@@ -51,7 +51,7 @@ SOURCES = {
 # gltf-transform's Draco and meshopt (every codec and filter) outputs: the decoders are fuzzed too.
 COMPRESSED = {
     name: _compressed(name)
-    for name in ("strip_draco", "eight_draco", "strip_meshopt", "tristrip_meshopt", "morph_meshopt")
+    for name in ("strip_draco", "eight_draco", "morph_draco", "strip_meshopt", "tristrip_meshopt", "morph_meshopt")
 }
 SOURCES |= COMPRESSED
 

@@ -4,7 +4,9 @@ Decoding is Google's Draco decoder (the ``DracoPy`` package). The extension maps
 semantic to a Draco attribute *unique id*, so attributes are looked up by that id, never by order or
 by Draco's attribute type (JOINTS and WEIGHTS are both "generic" to Draco). The decoded values take
 the dtype, count and width of the primitive's own accessors (the accessor metadata stays the truth:
-``normalized`` and ``sparse`` still apply when the accessor reader reads them).
+``normalized`` and ``sparse`` still apply when the accessor reader reads them). Morph targets are not
+in the Draco data: they stay plain accessors, which the extension has writers store in the decoded
+vertex order, so they are read as usual and validation checks their count against POSITION's.
 """
 
 from __future__ import annotations
@@ -49,16 +51,6 @@ def draco_issues(root: dict) -> Issues:
         if "indices" not in prim:
             issues.append(
                 (f"{where}.indices", "required with KHR_draco_mesh_compression (Draco reorders the vertices)")
-            )
-        if prim.get("targets"):
-            issues.append(
-                (
-                    f"{where}.targets",
-                    (
-                        "morph targets cannot be combined with KHR_draco_mesh_compression, "
-                        "which reorders the vertices the targets refer to"
-                    ),
-                )
             )
         for name in ext["attributes"]:
             if name not in prim["attributes"]:
