@@ -294,6 +294,18 @@ def test_draco_values_take_the_accessor_type(tmp_path):
     np.testing.assert_array_equal(a.joints, b.joints)
 
 
+def test_draco_values_outside_the_accessor_type_are_a_validation_error(tmp_path):
+    # Primitive 0 of the dancer has 1,292 vertices: its decoded indices do not fit unsigned bytes.
+    def edit(doc, blob):
+        doc["accessors"][doc["meshes"][0]["primitives"][0]["indices"]]["componentType"] = 5121
+
+    with pytest.raises(
+        GltfValidationError,
+        match=r"meshes\[0\]\.primitives\[0\]\.indices: decodes to values 0\.\.1291, outside the uint8 range of accessors",
+    ):
+        load_asset(save_edited(tmp_path, "dancer_draco", edit))
+
+
 @pytest.mark.parametrize(
     ("edit", "where", "message"),
     [

@@ -144,9 +144,9 @@ def _fit(acc: dict, values: np.ndarray, name: str) -> np.ndarray | str:
             f"decodes to {values.shape[0]:,} x {values.shape[1]} values but {name} is {acc['count']:,} x {acc['type']}"
         )
     dtype = np.dtype(COMPONENT_DTYPES[acc["componentType"]]).newbyteorder("=")
-    if dtype.kind in "iu" and len(values):
+    if dtype.kind in "iu" and len(values) and not np.can_cast(values.dtype, dtype):
         info = np.iinfo(dtype)
         lo, hi = values.min(), values.max()
         if lo < info.min or hi > info.max:
             return f"decodes to values {lo}..{hi}, outside the {dtype.name} range of {name}"
-    return values.astype(dtype)
+    return values.astype(dtype, copy=False)  # the decoder's own array: the accessor reader copies what it keeps
