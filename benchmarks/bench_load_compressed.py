@@ -3,9 +3,12 @@
     python benchmarks/bench_load_compressed.py [--cli /tmp/gt/node_modules/.bin/gltf-transform]
 
 Rows: the dancer and its committed variants (tests/fixtures/compressed/), CesiumMan from
-/work/shared (skipped when absent; the Draco one is a .gltf with a JPEG beside it, the other a .glb),
-and, with ``--cli``, a generated skinned grid of 250,000 vertices compressed by gltf-transform here.
-Prints the best of several loads of each file and the ratio to the uncompressed one.
+../shared (skipped when absent; the Khronos Draco one is a .gltf with a JPEG beside it), and, with
+``--cli``, every .glb in ../shared/models and a generated skinned grid of 250,000 vertices, each
+compressed here by gltf-transform's ``draco`` and ``meshopt`` at their defaults (the grid also with
+``draco --decode-speed 10``). Prints the best of several loads of each file, the ratio to the
+uncompressed one, and for a Draco .glb the best time of ``DracoPy.decode`` over its primitives one
+after the other (the loader decodes them on up to ``os.cpu_count()`` threads).
 Target (issue 12): loading and decoding a Draco or meshopt file costs at most 2x the uncompressed file.
 """
 
@@ -19,9 +22,12 @@ import time
 from importlib import resources
 from pathlib import Path
 
+import DracoPy
 import numpy as np
 
-from skinrender.gltf import load_asset
+from skinrender.gltf import Limits, load_asset
+from skinrender.gltf.decode_draco import EXTENSION
+from skinrender.gltf.document import read_document
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -41,6 +47,29 @@ def best_of(paths: list[Path], repeats: int = REPEATS) -> list[float]:
             load_asset(path)
             kept.append(time.perf_counter() - start)
     return [min(t) for t in times]
+
+
+def draco_decoder_time(path: Path, repeats: int = REPEATS) -> float | None:
+    """Best time of DracoPy.decode over every Draco primitive of a .glb, one after the other; None if there is none."""
+    doc = read_document(path, Limits())
+    if doc.bin is None:
+        return None
+    views = [
+        doc.json["bufferViews"][prim["extensions"][EXTENSION]["bufferView"]]
+        for mesh in doc.json.get("meshes", [])
+        for prim in mesh["primitives"]
+        if EXTENSION in prim.get("extensions", {})
+    ]
+    streams = [doc.bin[v.get("byteOffset", 0) : v.get("byteOffset", 0) + v["byteLength"]] for v in views]
+    if not streams:
+        return None
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for data in streams:
+            DracoPy.decode(data)
+        best = min(best, time.perf_counter() - start)
+    return best
 
 
 def skinned_grid(side: int) -> builders.g.GLTF2:
@@ -78,6 +107,19 @@ def skinned_grid(side: int) -> builders.g.GLTF2:
     return b.finish()
 
 
+def compressed(cli: str, source: Path, folder: Path, commands: dict[str, list[str]]) -> list[tuple[str, Path]]:
+    """``source`` compressed by each gltf-transform command line (label -> arguments) into ``folder``."""
+    out = []
+    for label, command in commands.items():
+        target = folder / f"{source.stem}_{label.replace(' ', '_')}.glb"
+        subprocess.run([cli, *command, str(source), str(target)], check=True, capture_output=True)
+        out.append((label, target))
+    return out
+
+
+DEFAULTS = {"draco": ["draco"], "meshopt": ["meshopt"]}
+
+
 def rows(cli: str | None, folder: Path) -> list[tuple[str, Path, list[tuple[str, Path]]]]:
     out = [
         (
@@ -86,35 +128,34 @@ def rows(cli: str | None, folder: Path) -> list[tuple[str, Path, list[tuple[str,
             [("draco", COMPRESSED / "dancer_draco.glb"), ("meshopt", COMPRESSED / "dancer_meshopt.glb")],
         )
     ]
-    cesium, cesium_draco = (
-        SHARED / "models" / "CesiumMan.glb",
-        SHARED / "khronos" / "CesiumMan-Draco" / "CesiumMan.gltf",
-    )
-    if cesium.is_file() and cesium_draco.is_file():
-        out.append(("CesiumMan", cesium, [("draco", cesium_draco)]))
+    cesium_draco = SHARED / "khronos" / "CesiumMan-Draco" / "CesiumMan.gltf"
+    for model in sorted((SHARED / "models").glob("*.glb")):
+        variants = compressed(cli, model, folder, DEFAULTS) if cli else []
+        if model.name == "CesiumMan.glb" and cesium_draco.is_file():
+            variants.insert(0, ("draco (Khronos .gltf + .bin + JPEG)", cesium_draco))
+        if variants:
+            out.append((model.stem, model, variants))
     if cli:
         grid = builders.save(skinned_grid(500), folder, "grid")
-        variants = []
-        for command in ("draco", "meshopt"):
-            target = folder / f"grid_{command}.glb"
-            subprocess.run([cli, command, str(grid), str(target)], check=True, capture_output=True)
-            variants.append((command, target))
-        out.append(("skinned grid 250,000 vertices", grid, variants))
+        commands = DEFAULTS | {"draco --decode-speed 10": ["draco", "--decode-speed", "10"]}
+        out.append(("skinned grid 250,000 vertices", grid, compressed(cli, grid, folder, commands)))
     return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cli", help="the gltf-transform executable, to compress the generated grid")
+    parser.add_argument("--cli", help="the gltf-transform executable, to compress the models and the grid")
     args = parser.parse_args()
-    print(f"| model | file | bytes | load ms (best of {REPEATS}) | x uncompressed |")
-    print("|---|---|---:|---:|---:|")
+    print(f"| model | file | bytes | load ms (best of {REPEATS}) | x uncompressed | DracoPy.decode ms |")
+    print("|---|---|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         for name, plain, variants in rows(args.cli, Path(tmp)):
             base, *others = best_of([plain] + [path for _, path in variants])
-            print(f"| {name} | uncompressed | {plain.stat().st_size:,} | {1000 * base:.1f} | 1.00 |")
+            print(f"| {name} | uncompressed | {plain.stat().st_size:,} | {1000 * base:.1f} | 1.00 |  |")
             for (label, path), t in zip(variants, others):
-                print(f"| {name} | {label} | {path.stat().st_size:,} | {1000 * t:.1f} | {t / base:.2f} |")
+                decoder = draco_decoder_time(path)
+                cell = "" if decoder is None else f"{1000 * decoder:.1f}"
+                print(f"| {name} | {label} | {path.stat().st_size:,} | {1000 * t:.1f} | {t / base:.2f} | {cell} |")
 
 
 if __name__ == "__main__":
