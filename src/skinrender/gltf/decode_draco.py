@@ -4,7 +4,9 @@ Decoding is Google's Draco decoder (the ``DracoPy`` package). The extension maps
 semantic to a Draco attribute *unique id*, so attributes are looked up by that id, never by order or
 by Draco's attribute type (JOINTS and WEIGHTS are both "generic" to Draco). The decoded values take
 the dtype, count and width of the primitive's own accessors (the accessor metadata stays the truth:
-``normalized`` and ``sparse`` still apply when the accessor reader reads them).
+``normalized`` and ``sparse`` still apply when the accessor reader reads them). Morph targets are not
+in the Draco data: they stay plain accessors, which the extension has writers store in the decoded
+vertex order, so they are read as usual and validation checks their count against POSITION's.
 """
 
 from __future__ import annotations
@@ -49,16 +51,6 @@ def draco_issues(root: dict) -> Issues:
         if "indices" not in prim:
             issues.append(
                 (f"{where}.indices", "required with KHR_draco_mesh_compression (Draco reorders the vertices)")
-            )
-        if prim.get("targets"):
-            issues.append(
-                (
-                    f"{where}.targets",
-                    (
-                        "morph targets cannot be combined with KHR_draco_mesh_compression, "
-                        "which reorders the vertices the targets refer to"
-                    ),
-                )
             )
         for name in ext["attributes"]:
             if name not in prim["attributes"]:
@@ -152,9 +144,9 @@ def _fit(acc: dict, values: np.ndarray, name: str) -> np.ndarray | str:
             f"decodes to {values.shape[0]:,} x {values.shape[1]} values but {name} is {acc['count']:,} x {acc['type']}"
         )
     dtype = np.dtype(COMPONENT_DTYPES[acc["componentType"]]).newbyteorder("=")
-    if dtype.kind in "iu" and len(values):
+    if dtype.kind in "iu" and len(values) and not np.can_cast(values.dtype, dtype):
         info = np.iinfo(dtype)
         lo, hi = values.min(), values.max()
         if lo < info.min or hi > info.max:
             return f"decodes to values {lo}..{hi}, outside the {dtype.name} range of {name}"
-    return values.astype(dtype)
+    return values.astype(dtype, copy=False)  # the decoder's own array: the accessor reader copies what it keeps
