@@ -116,10 +116,7 @@ CESIUM = KHRONOS / "models" / "CesiumMan.glb"
 @pytest.mark.skipif(not (CESIUM_DRACO.is_file() and CESIUM.is_file()), reason=f"{CESIUM_DRACO} or {CESIUM} not present")
 @pytest.mark.parametrize("time", [0.0, 1.25])
 def test_cesium_man_draco_renders_like_cesium_man(time):
-    # Geometry, skinning and normals at the default thresholds. The textured image gets 0.5 % bad
-    # pixels instead of 0.2 %: that Draco file stores TEXCOORD_0 on Draco's default 10-bit grid
-    # (uv moves by up to 6.7e-4, 0.7 texel of its 1024 texture), which shifts 1-3 more high-contrast
-    # texels of the logo at 64x64 than the default allows. ("joints" is left out: it colours each
+    # Geometry, skinning and normals in small views. ("joints" is left out: it colours each
     # triangle by its provoking vertex, and Draco rotates triangles' corners.)
     camera = {"azimuth": 30.0, "elevation": 10.0}
     for shade in ("mask", "normals", "weights"):
@@ -128,6 +125,11 @@ def test_cesium_man_draco_renders_like_cesium_man(time):
             render(CESIUM_DRACO, "animation_0", time, camera, shade),
             0.05,
         )
-    original, draco = render(CESIUM, "animation_0", time, camera), render(CESIUM_DRACO, "animation_0", time, camera)
-    metrics = compare_images(original, draco, Thresholds(max_bad_pixels=0.005))
-    assert metrics.passed, metrics.describe(Thresholds(max_bad_pixels=0.005))
+    # The textured, lit picture as `skinrender render` makes it by default (1280x720, MSAA 4, the
+    # auto camera), at `skinrender diff`'s default thresholds. (At 64x64 without MSAA a pixel is one
+    # sample of the logo, and the file's 10-bit texture coordinates, up to 0.7 texel off, flip a few.)
+    assert_same_picture(
+        skinrender.render_frame(str(CESIUM), "animation_0", time),
+        skinrender.render_frame(str(CESIUM_DRACO), "animation_0", time),
+        0.05,
+    )
