@@ -113,7 +113,7 @@ def run(
     dropped = alpha_warning(target, alpha)
     report = RunReport(
         prepared.label,
-        job.output.path,
+        target.path,  # what was written: out.png of many frames is out_%04d.png
         skipped=len(prepared.plan.indices) - len(todo),
         warnings=prepared.asset.warnings + prepared.timeline.warnings + ((dropped,) if dropped else ()),
         legend=prepared.legend,

@@ -68,6 +68,16 @@ def test_frame_name_patterns(gl_ctx, tmp_path, pattern, expected):
     assert files(tmp_path) == expected
 
 
+def test_the_summary_names_the_files_written(gl_ctx, tmp_path, capsys):
+    # Many frames to out.png become out_0000.png, ...: the closing line says so, not "out.png".
+    assert (
+        main(["--anim", "rumba", "--size", "64x48", "--msaa", "0", "--frames", "2", "--out", str(tmp_path / "out.png")])
+        == 0
+    )
+    assert files(tmp_path) == ["out_0000.png", "out_0001.png"]
+    assert capsys.readouterr().err.rstrip().endswith(f"-> {tmp_path / 'out_%04d.png'}")
+
+
 def test_the_same_command_twice_gives_byte_identical_pngs(gl_ctx, tmp_path):
     for run in ("a", "b"):
         assert render("--frames", "3", "--start", "0.4", "--out", f"{tmp_path / run}/") == 0

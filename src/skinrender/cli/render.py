@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         skipped = f", {report.skipped} existing skipped" if report.skipped else ""
         print(
             f"rendered {plural(report.frames, 'frame')} in {report.seconds:.2f} s ({report.fps:.1f} frames/s)"
-            f"{skipped} -> {job.output.path}",
+            f"{skipped} -> {report.output}",
             file=sys.stderr,
         )
     return 0
