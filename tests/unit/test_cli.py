@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from skinrender.cli import main
+from skinrender.cli import main, parse_arguments
+from skinrender.cli.options import given_options
 from skinrender.errors import OptionError
 from tests.fixtures import builders
 
@@ -234,3 +235,18 @@ def test_a_bad_environment_exits_2_before_any_gl_or_output(
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / "deep").exists()
+
+
+def test_values_that_start_with_a_dash_need_no_equals_sign():
+    # argparse would take "-z" and "-2,1.5,3" for flags; skinrender attaches them to their option.
+    spaced = parse_arguments(["render", "--front", "-z", "--camera", "-2,1.5,3", "--target", "-0.5,1,0"])
+    joined = parse_arguments(["render", "--front=-z", "--camera=-2,1.5,3", "--target=-0.5,1,0"])
+    assert given_options(spaced) == given_options(joined)
+    assert given_options(spaced)["front"] == "-z"
+
+
+def test_an_option_followed_by_a_flag_still_lacks_its_value(capsys):
+    with pytest.raises(SystemExit) as stop:
+        parse_arguments(["render", "--anim", "--out", "x.png"])
+    assert stop.value.code == 2
+    assert "argument --anim: expected one argument" in capsys.readouterr().err

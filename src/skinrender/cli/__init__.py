@@ -95,6 +95,8 @@ def parse_arguments(argv: list[str]) -> argparse.Namespace:
     """Parse ``argv`` (a command first); an unknown flag gets the command's usage and the closest
     flags it has ("did you mean"), exit 2."""
     parser, commands = _parsers()
+    if argv and argv[0] in commands:
+        argv = _attach_dash_values(argv, commands[argv[0]])
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         command = commands[args.command]
@@ -105,6 +107,28 @@ def parse_arguments(argv: list[str]) -> argparse.Namespace:
             hints.append(f"{word} (did you mean {close[0]}?)" if close else word)
         command.error("unrecognized arguments: " + " ".join(hints))
     return args
+
+
+def _attach_dash_values(argv: list[str], command: argparse.ArgumentParser) -> list[str]:
+    """``--camera -2,1,3`` and ``--front -z`` as ``--camera=-2,1,3``: argparse takes a value that
+    starts with one dash for a flag and stops, so such a value is attached to its option here
+    (never a known flag, never one starting with ``--``)."""
+    flags = {flag for action in command._actions for flag in action.option_strings}
+    takes_value = {flag for action in command._actions if action.nargs is None for flag in action.option_strings}
+    out: list[str] = []
+    for word in argv:
+        if (
+            out
+            and out[-1] in takes_value
+            and word.startswith("-")
+            and not word.startswith("--")
+            and len(word) > 1
+            and word not in flags
+        ):
+            out[-1] = f"{out[-1]}={word}"
+        else:
+            out.append(word)
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
