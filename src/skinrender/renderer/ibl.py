@@ -17,7 +17,14 @@ from skinrender.renderer import units
 from skinrender.renderer.environment import cube_directions
 from skinrender.renderer.film import FilmLook
 from skinrender.renderer.lighting import Lighting
-from skinrender.renderer.prefilter import brdf_lut, brdf_row, environment_key, prefiltered_environment, specular_at
+from skinrender.renderer.prefilter import (
+    brdf_lut,
+    brdf_row,
+    chain_level,
+    environment_key,
+    prefiltered_environment,
+    specular_at,
+)
 
 
 def environment_from_view(view: np.ndarray, rotation_degrees: float) -> np.ndarray:
@@ -84,9 +91,9 @@ class EnvironmentLight:
         step = round(min(max(roughness, 0.0), 1.0) * ROUGHNESS_STEPS)
         cube = self._cubes.get(step)
         if cube is None:
-            levels = self._levels
-            face = levels[int(step / ROUGHNESS_STEPS * (len(levels) - 1))].shape[1] // 4
-            radiance = specular_at(levels, step / ROUGHNESS_STEPS, cube_directions(face))
+            rounded = step / ROUGHNESS_STEPS
+            face = self._levels[chain_level(self._levels, rounded)[0]].shape[1] // 4
+            radiance = specular_at(self._levels, rounded, cube_directions(face))
             cube = self._cubes[step] = self._ctx.texture_cube((face, face), 4, _rgba32f(radiance), dtype="f4")
         return cube
 

@@ -86,13 +86,19 @@ def prefilter(radiance: np.ndarray) -> PrefilteredEnvironment:
     return PrefilteredEnvironment(tuple(levels), sh_irradiance_coefficients(sh_map))
 
 
-def specular_at(levels: tuple[np.ndarray, ...], roughness: float, directions: np.ndarray) -> np.ndarray:
-    """(..., 3) float32 prefiltered radiance along unit ``directions`` for one ``roughness``: the
-    mip chain's trilinear lookup (level ``roughness * (L - 1)``, a blend of the two levels beside
-    it), the numpy twin of the shader's textureLod on the chain."""
+def chain_level(levels: tuple[np.ndarray, ...], roughness: float) -> tuple[int, float]:
+    """The mip level the shader reads for ``roughness`` (``roughness * (L - 1)``): the sharper of
+    the two levels it blends, and how far towards the next one."""
     lod = float(np.clip(roughness, 0.0, 1.0)) * (len(levels) - 1)
     low = min(int(np.floor(lod)), len(levels) - 1)
-    fraction = lod - low
+    return low, lod - low
+
+
+def specular_at(levels: tuple[np.ndarray, ...], roughness: float, directions: np.ndarray) -> np.ndarray:
+    """(..., 3) float32 prefiltered radiance along unit ``directions`` for one ``roughness``: the
+    mip chain's trilinear lookup (:func:`chain_level`), the numpy twin of the shader's textureLod
+    on the chain."""
+    low, fraction = chain_level(levels, roughness)
     radiance = sample_equirect(levels[low], directions)
     if fraction > 0.0:
         radiance = radiance * (1.0 - fraction) + sample_equirect(levels[low + 1], directions) * fraction
