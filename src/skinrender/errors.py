@@ -4,6 +4,7 @@
 
     * SkinrenderError
       x InputError                    -> exit 2
+        + InputFileError              a path that is missing, unreadable or not a regular file
         + GltfLoadError               not glTF/GLB, bad JSON, truncated chunk, missing or unsafe URI
         + GltfValidationError         carries issues: list of (json_path, message)
         + UnsupportedFeatureError     an extensionsRequired entry skinrender does not implement
@@ -34,6 +35,7 @@ __all__ = [
     "GltfLoadError",
     "GltfValidationError",
     "InputError",
+    "InputFileError",
     "Interrupted",
     "OptionError",
     "OutputBusyError",
@@ -61,6 +63,17 @@ class InputError(SkinrenderError):
     """Bad input or usage: the user can fix it."""
 
     exit_code = 2
+
+
+class InputFileError(InputError):
+    """An input path that cannot be read as a file: missing, unreadable, or not a regular file
+    (a FIFO, a device, a folder). Callers with their own error for a role (a model's
+    :class:`GltfLoadError`) re-raise ``reason`` in it."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"{path}: {reason}")
+        self.path = path
+        self.reason = reason
 
 
 class GltfLoadError(InputError):

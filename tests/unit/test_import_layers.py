@@ -29,6 +29,8 @@ FLOORS = {
         "timing",
         "progress",
         "pages",
+        "inputs",
+        "terminal",
         "atomic",
         "png",
     },
