@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
     from skinrender.job import RenderJob
 
     max_pixels = RenderJob.from_options(given_options(args)).limits.max_diff_pixels
-    for path in (args.out, args.json):
-        check_free(path, args.overwrite)
+    check_free(args.json, args.overwrite)
+    check_free(args.out, args.overwrite, stdout=False)
     given = {"tolerance": args.tolerance, "max_rms": args.max_rms, "max_bad_pixels": args.max_bad_pixels}
     thresholds = Thresholds(**{k: v for k, v in given.items() if v is not None})
     report = compare_paths(args.a, args.b, thresholds, max_pixels=max_pixels)

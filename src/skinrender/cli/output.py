@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from typing import TextIO
 
-from skinrender.atomic import write_json
+from skinrender.atomic import check_replaceable, write_json
 from skinrender.errors import OutputExistsError
 
 __all__ = ["STDOUT", "check_free", "print_warnings", "text_stream", "write_report"]
@@ -22,9 +22,17 @@ STDOUT = "-"
 MAX_WARNINGS_SHOWN = 5
 
 
-def check_free(path: str | None, overwrite: bool) -> None:
-    """Refuse before any work when ``path`` exists and may not be replaced (``-`` is stdout)."""
-    if path and path != STDOUT and not overwrite and os.path.lexists(path):
+def check_free(path: str | None, overwrite: bool, stdout: bool = True) -> None:
+    """Refuse before any work when ``path`` exists and may not be replaced (``-`` is stdout where
+    ``stdout``; a report is, a picture is not).
+
+    Only a regular file (or a link to one) is ever replaced, and only with ``overwrite``: a
+    device, FIFO, socket or folder is refused even then (:func:`skinrender.atomic.check_replaceable`).
+    """
+    if not path or (stdout and path == STDOUT):
+        return
+    check_replaceable(path, hint=f"give another path, or {STDOUT} for stdout" if stdout else "give another path")
+    if not overwrite and os.path.lexists(path):
         raise OutputExistsError(f"{path} exists; use --overwrite to replace it")
 
 
