@@ -10,6 +10,14 @@
 Browsers play mp4 (H.264), webm and gif; image sequences and mov (ProRes) outputs are shown by
 their thumbnail and linked. Links to the outputs are relative, so the page keeps working when the folder that
 holds it and the renders is moved or served as it is.
+
+A gallery is replaced whole or not at all: every thumbnail, the sheet and the page are first
+written in full to temporaries beside their final names, and only then renamed into place, the
+page last (:func:`skinrender.atomic.write_files`). A failure on the way (no space, an output that
+cannot be read, an interrupt) leaves the earlier gallery exactly as it was, never its page over
+new pictures; only the renames, which need no space and take microseconds, come after it. The folder itself is kept rather than swapped for a new one by a rename: it is the
+user's (it may hold the renders themselves or other files, be open in a shell or served), so
+its identity, permissions and other contents stay.
 """
 
 from __future__ import annotations
@@ -20,10 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from skinrender.errors import OutputError, OutputExistsError
-from skinrender.pages import link, text, write_page
+from skinrender.atomic import check_replaceable, write_files
+from skinrender.errors import OutputExistsError
+from skinrender.output.lifecycle import make_folders, remove_empty_folders
+from skinrender.pages import document, link, text
+from skinrender.png import encode_png
 from skinrender.review.items import ReviewItem
-from skinrender.review.sheet import DEFAULT_COLUMNS, DEFAULT_THUMB_SIZE, check_layout, thumbnails, write_sheet
+from skinrender.review.sheet import DEFAULT_COLUMNS, DEFAULT_THUMB_SIZE, check_layout, sheet_image, thumbnails
 
 __all__ = ["PAGE_NAME", "SHEET_NAME", "THUMBS_FOLDER", "write_gallery"]
 
@@ -76,8 +87,11 @@ def _card(item: ReviewItem, thumb: str | None, folder: Path, size: tuple[int, in
 
 
 def check_gallery_free(out_dir: str | Path, overwrite: bool) -> None:
-    """Refuse, before any work, a gallery folder that holds a gallery unless ``overwrite``."""
+    """Refuse, before any work, a gallery folder that holds a gallery unless ``overwrite``, and
+    one whose page or sheet is something other than a regular file (a FIFO, a device, a folder)."""
     page = Path(out_dir) / PAGE_NAME
+    for path in (page, Path(out_dir) / SHEET_NAME):
+        check_replaceable(path, hint="give another folder for the gallery")
     if not overwrite and os.path.lexists(page):
         raise OutputExistsError(f"{page} exists; use --overwrite to replace the gallery")
 
@@ -118,26 +132,32 @@ def write_gallery(
     OutputError
         A file cannot be written.
     """
-    from skinrender.golden import write_png
-
     check_layout(columns, thumb_size)
     check_gallery_free(out_dir, overwrite)
     folder = Path(out_dir)
+    created = make_folders(str(folder / THUMBS_FOLDER))
     try:
-        (folder / THUMBS_FOLDER).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{folder}: cannot create the gallery folder ({exc.strerror or exc})") from exc
+        page = _write_all(items, folder, title, columns, thumb_size)
+    except BaseException:
+        remove_empty_folders(created)  # a gallery folder this call made, left empty
+        raise
+    return page
+
+
+def _write_all(
+    items: Sequence[ReviewItem], folder: Path, title: str, columns: int, thumb_size: tuple[int, int]
+) -> Path:
+    """Make every file of the gallery in memory, then write them as one (module docstring)."""
     items, pictures = thumbnails(items, thumb_size)
+    files: list[tuple[Path, bytes]] = []
     thumbs: list[str | None] = []
     for index, picture in enumerate(pictures):
         path = folder / THUMBS_FOLDER / f"{index:04d}.png"
-        thumbs.append(
-            None if picture is None else str(write_png(path, np.ascontiguousarray(picture), existing="overwrite"))
-        )
-    for old in (folder / THUMBS_FOLDER).glob("[0-9][0-9][0-9][0-9]*.png"):  # an earlier, larger gallery's
-        if str(old) not in thumbs:
-            old.unlink()
-    sheet = write_sheet(items, folder / SHEET_NAME, columns=columns, thumb_size=thumb_size, pictures=pictures)
+        thumbs.append(None if picture is None else str(path))
+        if picture is not None:
+            files.append((path, encode_png(np.ascontiguousarray(picture))))
+    sheet = folder / SHEET_NAME
+    files.append((sheet, encode_png(sheet_image(items, columns=columns, thumb_size=thumb_size, pictures=pictures))))
     failed = sum(item.error is not None for item in items)
     summary = f"{len(items)} output{'s' if len(items) != 1 else ''}" + (f", {failed} failed" if failed else "")
     cards = "\n".join(_card(item, thumb, folder, thumb_size) for item, thumb in zip(items, thumbs))
@@ -147,4 +167,10 @@ def write_gallery(
         f'<main class="grid" style="--thumb: {thumb_size[0]}px; --aspect: {thumb_size[0]} / {thumb_size[1]}">'
         f"\n{cards}\n</main>"
     )
-    return write_page(folder / PAGE_NAME, title, body)
+    page = folder / PAGE_NAME
+    files.append((page, document(title, body).encode("utf-8")))
+    write_files(files, existing="overwrite")  # the policy was applied to the page before any work
+    for old in (folder / THUMBS_FOLDER).glob("[0-9][0-9][0-9][0-9]*.png"):  # an earlier, larger gallery's
+        if str(old) not in thumbs:
+            old.unlink()
+    return page

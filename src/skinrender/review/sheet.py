@@ -25,6 +25,7 @@ __all__ = [
     "check_layout",
     "contact_sheet",
     "fit",
+    "sheet_image",
     "thumbnail",
     "thumbnails",
     "write_sheet",
@@ -184,6 +185,21 @@ def check_layout(columns: int, thumb_size: tuple[int, int]) -> None:
         raise OptionError(f"thumb_size={thumb_size}: width and height must be 16 to 4096 pixels")
 
 
+def sheet_image(
+    items: Sequence[ReviewItem],
+    *,
+    columns: int = DEFAULT_COLUMNS,
+    thumb_size: tuple[int, int] = DEFAULT_THUMB_SIZE,
+    pictures: Sequence[np.ndarray | None] | None = None,
+) -> np.ndarray:
+    """The contact sheet of ``items`` as an (H, W, 3) uint8 image; arguments as :func:`write_sheet`."""
+    check_layout(columns, thumb_size)
+    if pictures is None:
+        items, pictures = thumbnails(items, thumb_size)
+    cells = [(picture, item.label, item.error is not None) for item, picture in zip(items, pictures)]
+    return contact_sheet(cells, columns=columns, thumb_size=thumb_size)
+
+
 def write_sheet(
     items: Sequence[ReviewItem],
     out_png: str | Path,
@@ -204,8 +220,8 @@ def write_sheet(
     columns, thumb_size
         See :func:`contact_sheet`.
     pictures : sequence of (h, w, 3) uint8 or None, optional
-        The items' thumbnails for ``thumb_size``, already made by :func:`thumbnails` (the gallery
-        shares its own); made here when not given.
+        The items' thumbnails for ``thumb_size``, already made by :func:`thumbnails`; made here
+        when not given.
 
     Raises
     ------
@@ -216,8 +232,5 @@ def write_sheet(
     """
     from skinrender.golden import write_png
 
-    check_layout(columns, thumb_size)
-    if pictures is None:
-        items, pictures = thumbnails(items, thumb_size)
-    cells = [(picture, item.label, item.error is not None) for item, picture in zip(items, pictures)]
-    return write_png(out_png, contact_sheet(cells, columns=columns, thumb_size=thumb_size), existing="overwrite")
+    image = sheet_image(items, columns=columns, thumb_size=thumb_size, pictures=pictures)
+    return write_png(out_png, image, existing="overwrite")
