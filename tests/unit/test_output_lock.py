@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import socket
 
@@ -123,4 +124,95 @@ def test_a_second_process_is_refused_naming_the_first(tmp_path):
         holder.stdout.close()
     # It exited without releasing (as a killed run would): its lock is stale now and taken over.
     OutputLock(parse_target(str(tmp_path / "clip.mp4"))).release()
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("limit", [0, 20], ids=["nothing-fits", "a-short-write"])
+def test_a_file_size_limit_while_locking_leaves_no_lock_and_one_line(tmp_path, limit):
+    import resource
+    import signal
+    import subprocess
+    import sys
+
+    def limited():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # as CPython itself sets it: EFBIG instead of a kill
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    out = tmp_path / "frames"
+    result = subprocess.run(
+        [sys.executable, "-m", "skinrender", "--out", f"{out}/", "--frames", "1", "--size", "16x16", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        preexec_fn=limited,
+        env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"},
+    )
+    assert result.returncode == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    lock = re.escape(f"{out}/") + r"\.skinrender-[0-9a-f]{16}\.0-0\.lock"
+    assert re.fullmatch(
+        rf".*cannot lock {re.escape(str(out))}/frame_%04d\.png: cannot write {lock}: File too large", lines[0]
+    )
+    assert not out.exists()  # no lock, no temporary, and the folder this run made is removed again
+
+
+def test_a_failed_lock_write_is_an_output_error_and_leaves_nothing(tmp_path, monkeypatch):
+    import errno
+
+    real_write = os.write
+
+    def full(fd, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "write", full)
+    with pytest.raises(OutputError, match=r"cannot lock .*clip\.mp4: no space left writing .*\.lock$"):
+        OutputLock(parse_target(str(tmp_path / "clip.mp4")))
+    monkeypatch.setattr(os, "write", real_write)
+    assert os.listdir(tmp_path) == []
+    OutputLock(parse_target(str(tmp_path / "clip.mp4"))).release()  # nothing blocks the next run
+
+
+@pytest.mark.parametrize("content", [b"", b'{"pid": ', b"not json at all"], ids=["empty", "cut", "garbage"])
+def test_a_lock_file_that_holds_no_lock_is_taken_over_not_reported_as_pid_unknown(tmp_path, content):
+    target = parse_target(str(tmp_path / "clip.mp4"))
+    path = OutputLock(target).path
+    os.unlink(path)
+    with open(path, "wb") as file:  # what a run that died while creating it in place leaves
+        file.write(content)
+    old = os.stat(path).st_mtime - 2.0  # an empty one is older than the moment a writer needs
+    os.utime(path, (old, old))
+    lock = OutputLock(target)
+    with open(lock.path) as file:
+        assert json.load(file)["pid"] == os.getpid()
+    lock.release()
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo", "symlink"])
+def test_something_else_at_the_locks_name_is_named_and_never_removed(tmp_path, kind):
+    target = parse_target(str(tmp_path / "clip.mp4"))
+    path = OutputLock(target).path
+    os.unlink(path)
+    {"folder": os.mkdir, "fifo": os.mkfifo, "symlink": lambda p: os.symlink(tmp_path / "elsewhere", p)}[kind](path)
+    what = {"folder": "is a folder", "fifo": "is not a regular file", "symlink": "is a symlink"}[kind]
+    with pytest.raises(OutputBusyError) as info:
+        OutputLock(target)
+    assert str(info.value) == (
+        f"{target.path}: {path} is in the way of this output's lock: it {what}; remove it, or write the output elsewhere"
+    )
+    assert "pid ?" not in str(info.value) and os.path.lexists(path)
+
+
+def test_an_empty_lock_just_created_is_given_a_moment_then_taken_over(tmp_path):
+    import time
+
+    target = parse_target(str(tmp_path / "clip.mp4"))
+    path = OutputLock(target).path
+    os.unlink(path)
+    open(path, "wb").close()  # as a writer on a filesystem without hard links makes it, before its content
+    started = time.monotonic()
+    OutputLock(target).release()
+    assert 0.5 < time.monotonic() - started < 5.0  # waited for the content that never came, once
     assert os.listdir(tmp_path) == []
