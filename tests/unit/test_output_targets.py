@@ -71,9 +71,6 @@ def test_videos(fmt):
     [
         ("walk.avi", r"cannot write '\.avi' files; skinrender writes \.png, \.exr, \.mp4, \.webm, \.gif, \.mov"),
         ("walk.jpg", r"'\.jpg'"),
-        ("walk_%04d.mp4", r"image pattern needs \.png or \.exr \(\.mp4 given\)"),
-        ("frames/%04d", r"\(no extension given\)"),
-        ("shot_%02d/f.png", "pattern must be in the file name"),
         ("f/##_%04d.png", "more than one frame number pattern"),
         ("", "--out is empty"),
     ],

@@ -2,7 +2,10 @@
 
 Each frame is written to a temporary created exclusively in its own folder and published under
 its final name by the run's existing-output policy (:mod:`skinrender.atomic`), so a frame file
-only ever appears whole and never through a planted link. Two workers encode while the caller renders
+only ever appears whole and never through a planted link. The folder is opened once, when the
+writer opens (through a link if the user named one), and every frame is created and renamed
+relative to that descriptor: a folder renamed or swapped for a link mid-run does not redirect
+the frames still to come. Two workers encode while the caller renders
 (zlib and the numpy filtering release the GIL), and at most ``max_pending`` frames wait, so memory
 stays bounded whatever the frame count. A worker's failure surfaces as :class:`OutputError` on the
 next ``write`` or on ``close``.
@@ -10,6 +13,7 @@ next ``write`` or on ``close``.
 
 from __future__ import annotations
 
+import os
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
@@ -18,7 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from skinrender.atomic import TemporaryOutput, describe_os_error, sync_folder
+from skinrender.atomic import TemporaryOutput, describe_os_error, sync_folder_fd
 from skinrender.errors import OutputError
 from skinrender.output.lifecycle import WriterLifecycle
 from skinrender.output.targets import Target
@@ -27,6 +31,7 @@ __all__ = ["ImageSequenceWriter"]
 
 SaveFunction = Callable[..., None]  # (temporary: TemporaryOutput, rgba, depth[, header=...]) -> None
 FrameHeader = Callable[[int], Mapping[str, Any]]  # frame index -> file header attributes (EXR)
+_FOLDER_FLAGS = os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0)
 
 
 class ImageSequenceWriter(WriterLifecycle):
@@ -49,6 +54,11 @@ class ImageSequenceWriter(WriterLifecycle):
         max_pending: int = 4,
     ) -> None:
         self._open_output(target, frames, lock)
+        try:
+            self._folder_fd: int | None = os.open(target.folder, _FOLDER_FLAGS)
+        except OSError as exc:
+            self._release(failed=True)
+            raise OutputError(f"cannot open output folder {target.folder}: {exc.strerror or exc}") from exc
         self.target = target
         self._existing = existing
         self.wants = wants
@@ -102,7 +112,7 @@ class ImageSequenceWriter(WriterLifecycle):
             raise
         self._pool.shutdown()
         self._pool = None
-        sync_folder(self.target.folder)  # the renames of every frame, once
+        self._close_folder(sync=True)  # the renames of every frame, synced once
         self._release(failed=False)
 
     def _abort(self) -> None:
@@ -115,11 +125,22 @@ class ImageSequenceWriter(WriterLifecycle):
             if not future.cancelled() and future.exception() is None:
                 self.encode_seconds += future.result()
         self._pending.clear()
+        self._close_folder(sync=False)
+
+    def _close_folder(self, sync: bool) -> None:
+        if self._folder_fd is None:
+            return
+        fd, self._folder_fd = self._folder_fd, None
+        try:
+            if sync:
+                sync_folder_fd(fd)
+        finally:
+            os.close(fd)
 
     def _publish(self, path: str, rgba: np.ndarray, depth: np.ndarray | None, extra: Mapping[str, Any]) -> float:
         started = time.perf_counter()
         # The folder is synced once for all frames, in close().
-        out = TemporaryOutput(path, existing=self._existing, sync_dir=False)
+        out = TemporaryOutput(path, existing=self._existing, sync_dir=False, dir_fd=self._folder_fd)
         try:
             self._save(out, rgba, depth, **extra)
         except BaseException:

@@ -4,12 +4,19 @@ Rules of :func:`parse_target` (checked in this order):
 
 - ``frames/`` (trailing separator), an existing directory, or a path without an extension:
   a PNG sequence ``frames/frame_0000.png``, ``frame_0001.png``, ...
-- a pattern in the file name, ``%d`` / ``%04d`` or a run of ``#`` (``####`` = 4 digits, zero
-  padded), with a ``.png`` or ``.exr`` extension: that sequence (``frames/%04d.exr``).
+- ``.mp4`` / ``.webm`` / ``.gif`` / ``.mov``: a video file.
+- ``.png`` / ``.exr`` with a pattern in the file name, ``%d`` / ``%04d`` or a run of ``#``
+  (``####`` = 4 digits, zero padded): that sequence (``frames/%04d.exr``).
 - ``.png`` / ``.exr`` without a pattern: a single image at exactly that path when the render has
   one frame (``frame_count=1``); otherwise a numbered sequence beside it, ``out.png`` ->
   ``out_0000.png``, ``out_0001.png``, ... (so a multi-frame render never overwrites one file).
-- ``.mp4`` / ``.webm`` / ``.gif`` / ``.mov``: a video file.
+
+Only an image file name (the last part of the path, ending ``.png`` or ``.exr``) can hold a
+frame pattern; everywhere else ``#`` and ``%`` are ordinary characters: a folder ``proj#2/``,
+a video ``take#1.mp4``, ``frames/50%/``. In an image file name ``%`` escapes: ``%%`` is a
+literal ``%`` and ``%#`` a literal ``#`` (``shot%#1_####.png`` writes ``shot#1_0000.png``;
+``100%%_%02d.png`` writes ``100%_00.png``); a ``%`` before anything else is itself. One pattern
+at most per name.
 
 Frame numbers in file names are the frame's index in the whole render (``--frame-range 10-19``
 writes ``frame_0010.png`` to ``frame_0019.png``).
@@ -30,8 +37,8 @@ IMAGE_FORMATS = ("png", "exr")
 VIDEO_FORMATS = ("mp4", "webm", "gif", "mov")
 DEFAULT_FRAME_NAME = "frame_%04d.png"
 
-_PRINTF = re.compile(r"%(0?)(\d*)d")
-_HASHES = re.compile(r"#+")
+# Scanned left to right, so "%%d" is a literal "%" then "d", and "%###" a literal "#" then "##".
+_IMAGE_NAME_TOKENS = re.compile(r"%(?P<escaped>[%#])|%0?(?P<width>\d*)d|(?P<hashes>#+)")
 
 
 @dataclass(frozen=True)
@@ -76,9 +83,30 @@ def _unknown_format(path: str, ext: str) -> OptionError:
     )
 
 
-def _sequence(path: str, fmt: str, start: int, end: int, digits: int) -> Target:
-    """An image sequence whose frame number replaces ``path[start:end]``."""
-    return Target("images", fmt, path, _prefix=path[:start], _suffix=path[end:], _digits=digits)
+def _image_name(path: str, name: str) -> tuple[str, list[tuple[int, int, int]]]:
+    """``name`` with its escapes resolved, and where its frame patterns are in that name:
+    (start, end, zero-pad digits) each, the pattern itself kept at its place."""
+    literal: list[str] = []
+    patterns: list[tuple[int, int, int]] = []
+    size = done = 0
+    for match in _IMAGE_NAME_TOKENS.finditer(name):
+        before = name[done : match.start()]
+        literal.append(before)
+        size += len(before)
+        token = match.group("escaped") or match.group(0)
+        if match.group("escaped") is None:
+            digits = len(token) if match.group("hashes") else int(match.group("width") or 0)
+            patterns.append((size, size + len(token), digits))
+        literal.append(token)
+        size += len(token)
+        done = match.end()
+    literal.append(name[done:])
+    if len(patterns) > 1:
+        raise OptionError(
+            f"--out {path}: more than one frame number pattern in the file name "
+            "(for a literal # or % in it, write %# or %%)"
+        )
+    return "".join(literal), patterns
 
 
 def parse_target(path: str, frame_count: int | None = None) -> Target:
@@ -95,41 +123,32 @@ def parse_target(path: str, frame_count: int | None = None) -> Target:
     Raises
     ------
     OptionError
-        Unknown extension, a pattern in a folder name, more than one pattern, or a pattern
-        without ``.png`` / ``.exr``.
+        Unknown extension, or more than one pattern in an image file name.
     """
     if not path:
         raise OptionError("--out is empty; give a folder, an image pattern or a video file")
-    folder, name = os.path.split(path)
+    name = os.path.basename(path)
     if name == "" or os.path.isdir(path):
         return parse_target(os.path.join(path, DEFAULT_FRAME_NAME))
-    for pattern in (_PRINTF, _HASHES):
-        if pattern.search(folder):
-            raise OptionError(f"--out {path}: the frame number pattern must be in the file name, not the folder")
-    matches = list(_PRINTF.finditer(name)) + list(_HASHES.finditer(name))
     stem, dot_ext = os.path.splitext(name)
     ext = dot_ext[1:].lower()
-    if len(matches) > 1:
-        raise OptionError(f"--out {path}: more than one frame number pattern in the file name")
-    if matches:
-        if ext not in IMAGE_FORMATS:
-            shown = dot_ext or "no extension"
-            raise OptionError(f"--out {path}: an image pattern needs .png or .exr ({shown} given)")
-        match = matches[0]
-        offset = len(path) - len(name)
-        digits = len(match.group(0)) if match.re is _HASHES else int(match.group(2) or 0)
-        return _sequence(path, ext, offset + match.start(), offset + match.end(), digits)
     if not dot_ext:
         return parse_target(os.path.join(path, DEFAULT_FRAME_NAME))
     if ext in VIDEO_FORMATS:
         return Target("video", ext, path)
-    if ext in IMAGE_FORMATS:
-        if frame_count == 1:
-            return Target("images", ext, path, _single=True)
-        numbered = os.path.join(folder, f"{stem}_%04d{dot_ext}")
-        start = len(numbered) - len(dot_ext) - len("%04d")
-        return _sequence(numbered, ext, start, start + len("%04d"), 4)
-    raise _unknown_format(path, dot_ext)
+    if ext not in IMAGE_FORMATS:
+        raise _unknown_format(path, dot_ext)
+    folder = path[: len(path) - len(name)]  # with its separator, as typed
+    literal, patterns = _image_name(path, name)
+    if patterns:
+        start, end, digits = patterns[0]
+        return Target("images", ext, path, _prefix=folder + literal[:start], _suffix=literal[end:], _digits=digits)
+    if frame_count == 1:
+        return Target("images", ext, folder + literal, _single=True)
+    stem = literal[: len(literal) - len(dot_ext)]
+    # Shown as a pattern: out.png of many frames is out_%04d.png.
+    shown = folder + stem.replace("%", "%%").replace("#", "%#") + "_%04d" + dot_ext
+    return Target("images", ext, shown, _prefix=f"{folder}{stem}_", _suffix=dot_ext, _digits=4)
 
 
 def plan_outputs(target: Target, frame_indices: Sequence[int], policy: str) -> Collection[int]:
