@@ -262,7 +262,7 @@ class OutputLock:
                 return {"path": path, "problem": str(exc)}
             if data or age >= _FRESH_SECONDS or look:
                 break
-            time.sleep(_FRESH_SECONDS - age)  # an empty lock just created in place: give it its content
+            time.sleep(min(_FRESH_SECONDS, _FRESH_SECONDS - age))  # just created in place (a clock ahead: 1 s)
         try:
             holder = json.loads(data)
             pid, host = int(holder["pid"]), str(holder["host"])
