@@ -141,13 +141,13 @@ def test_a_900_megapixel_texture_is_reported_with_its_real_size(tmp_path):
 
 
 def test_memory_error_while_decoding_an_image_is_not_reported_as_a_bad_image(tmp_path, monkeypatch):
-    import skinrender.gltf.build_material as build_material
+    from PIL import Image as PILImage
 
     def exhausted(*args, **kwargs):
         raise MemoryError
 
     png = iio.imwrite("<bytes>", np.zeros((4, 4, 3), np.uint8), extension=".png")
-    monkeypatch.setattr(build_material.iio, "imread", exhausted)
+    monkeypatch.setattr(PILImage.Image, "convert", exhausted)  # the decode to RGBA runs out of memory
     with pytest.raises(MemoryError):
         load_asset(_with_images(tmp_path, png, 1))
     monkeypatch.undo()

@@ -30,6 +30,7 @@ FLOORS = {
         "progress",
         "pages",
         "inputs",
+        "image_decode",
         "terminal",
         "atomic",
         "png",

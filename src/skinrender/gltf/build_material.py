@@ -1,27 +1,24 @@
-"""Materials, texture references and images (decoded to (H, W, 4) uint8 with imageio)."""
+"""Materials, texture references and images (decoded to (H, W, 4) uint8 with Pillow)."""
 
 from __future__ import annotations
 
-import io
 import os
-import re
-import warnings as pywarnings
 from dataclasses import fields
 
-import imageio.v3 as iio
 import numpy as np
-from PIL import Image as PILImage
 
 from skinrender.asset import Image, Material, Mesh, TextureRef, frozen_array
 from skinrender.errors import GltfLoadError
 from skinrender.gltf.document import Document, read_uri
-from skinrender.gltf.texture_sources import KTX2_MAGIC, refuse_ktx2, texture_source, unread_images
+from skinrender.gltf.texture_sources import KTX2_MAGIC, refuse_ktx2, texture_source, unread_images, webp_images
+from skinrender.image_decode import open_image, read_pixels
 from skinrender.limits import Limits, check_limit
 
 __all__ = ["build_images", "build_materials", "missing_texcoord_warnings"]
 
 
 TEXCOORD_SETS = 2  # the shaders read TEXCOORD_0 and TEXCOORD_1
+TEXTURE_FORMATS = ("PNG", "JPEG")  # glTF's image/png and image/jpeg; WebP only through EXT_texture_webp
 
 
 def build_materials(root: dict, warnings: list[str]) -> tuple[Material, ...]:
@@ -141,7 +138,7 @@ def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[I
     pixels of all distinct sources together are bounded by ``max_texture_pixels_total``.
     """
     root = doc.json
-    unread = unread_images(root)
+    unread, webp = unread_images(root), webp_images(root)
     out = []
     decoded: dict[tuple[str, object], np.ndarray] = {}
     total = 0
@@ -164,7 +161,8 @@ def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[I
             data = read_uri(doc, image["uri"], f"{where}.uri", limits)
         else:
             raise GltfLoadError(doc.path, f"{where}: has neither a uri nor a bufferView")
-        pixels = frozen_array(_decode(doc.path, where, data, limits))
+        formats = TEXTURE_FORMATS + (("WEBP",) if i in webp else ())
+        pixels = frozen_array(_decode(doc.path, where, data, formats, limits))
         total += pixels.shape[0] * pixels.shape[1]
         check_limit(limits, "max_texture_pixels_total", total, doc.path, where, "decoded texture pixels in all")
         decoded[source] = pixels
@@ -172,40 +170,17 @@ def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[I
     return tuple(out)
 
 
-def _bomb_pixels(exc: Exception) -> int | None:
-    """The pixel count in Pillow's DecompressionBombError message ("Image size (N pixels) exceeds ...")."""
-    found = re.search(r"\((\d+) pixels\)", str(exc))
-    return int(found.group(1)) if found else None
-
-
-def _decode(path: str, where: str, data: bytes, limits: Limits) -> np.ndarray:
+def _decode(path: str, where: str, data: bytes, formats: tuple[str, ...], limits: Limits) -> np.ndarray:
     # The header gives the size before any pixel is decoded, so a 100k x 100k PNG costs nothing.
-    # Decoders raise many types on corrupt input (OSError, ValueError, SyntaxError, ...): all mean
-    # "this image cannot be read", so they are caught broadly and wrapped.
     if data.startswith(KTX2_MAGIC):
         raise refuse_ktx2(path, where)
-    try:
-        with pywarnings.catch_warnings():
-            pywarnings.simplefilter("ignore", PILImage.DecompressionBombWarning)
-            with PILImage.open(io.BytesIO(data)) as probe:
-                width, height = probe.size
-    except PILImage.DecompressionBombError as exc:
-        # Pillow refuses to even report the size of a huge image; its message holds the count.
-        width, height = _bomb_pixels(exc) or limits.max_texture_pixels + 1, 1
-    except MemoryError:
-        raise  # out of memory is not a bad image
-    except Exception as exc:
-        raise GltfLoadError(path, f"{where}: cannot decode the image ({type(exc).__name__}: {exc})") from exc
-    check_limit(limits, "max_texture_pixels", width * height, path, where, "pixels")
-    try:
-        with pywarnings.catch_warnings():
-            pywarnings.simplefilter("ignore", PILImage.DecompressionBombWarning)
-            pixels = iio.imread(data, plugin="pillow", mode="RGBA", index=0)
-    except MemoryError:
-        raise  # out of memory is not a bad image
-    except Exception as exc:
-        raise GltfLoadError(path, f"{where}: cannot decode the image ({type(exc).__name__}: {exc})") from exc
-    pixels = np.asarray(pixels)
+
+    def fail(reason: str) -> GltfLoadError:
+        return GltfLoadError(path, f"{where}: {reason}")
+
+    with open_image(data, formats, fail) as image:
+        check_limit(limits, "max_texture_pixels", image.width * image.height, path, where, "pixels")
+        pixels = read_pixels(image, fail, mode="RGBA")
     if pixels.ndim != 3 or pixels.shape[2] != 4:
         raise GltfLoadError(path, f"{where}: decoded to shape {pixels.shape}, expected (H, W, 4)")
     return np.ascontiguousarray(pixels, dtype=np.uint8)

@@ -10,7 +10,16 @@ from __future__ import annotations
 from skinrender.errors import UnsupportedFeatureError
 from skinrender.gltf.schema import Issues, Obj, Ref
 
-__all__ = ["BASISU", "KTX2_MAGIC", "WEBP", "refuse_ktx2", "texture_source", "texture_source_issues", "unread_images"]
+__all__ = [
+    "BASISU",
+    "KTX2_MAGIC",
+    "WEBP",
+    "refuse_ktx2",
+    "texture_source",
+    "texture_source_issues",
+    "unread_images",
+    "webp_images",
+]
 
 WEBP = "EXT_texture_webp"
 BASISU = "KHR_texture_basisu"
@@ -59,6 +68,17 @@ def unread_images(root: dict) -> set[int]:
         if source is not None:
             read.add(source)
     return named - read
+
+
+def webp_images(root: dict) -> set[int]:
+    """Images that an EXT_texture_webp source names: the only ones that may be WebP (core glTF
+    images are PNG or JPEG)."""
+    found = set()
+    for texture in root.get("textures", []):
+        ext = _extensions(texture).get(WEBP)
+        if isinstance(ext, dict) and "source" in ext:
+            found.add(ext["source"])
+    return found
 
 
 def refuse_ktx2(path: str, where: str) -> UnsupportedFeatureError:
