@@ -37,8 +37,9 @@ from skinrender.anim.hierarchy import subtree_mask
 from skinrender.anim.layers import MODES, Layer
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset, Channel, Clip
-from skinrender.errors import AnimationNotFoundError, TimelineError
+from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineError
 from skinrender.gltf import Limits, load_asset
+from skinrender.inputs import open_regular
 from skinrender.options import ROOT_MOTIONS
 
 if sys.version_info >= (3, 11):
@@ -310,9 +311,11 @@ def _read(path: str) -> dict:
     if suffix not in (".toml", ".json"):
         raise TimelineError(f"{path}: a timeline file must end in .toml or .json\n{GRAMMAR}")
     try:
-        with open(path, "rb") as f:
+        with open_regular(path) as f:
             raw = f.read(MAX_FILE_BYTES + 1)
         text = raw.decode("utf-8")
+    except InputFileError as exc:
+        raise TimelineError(f"{path}: cannot read the timeline file: {exc.reason}") from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise TimelineError(f"{path}: cannot read the timeline file: {exc}") from exc
     if len(raw) > MAX_FILE_BYTES:

@@ -40,7 +40,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from skinrender.asset import Asset
-from skinrender.errors import InputError, OptionError
+from skinrender.errors import InputError, InputFileError, OptionError
+from skinrender.inputs import read_regular
 from skinrender.job import RenderJob
 from skinrender.limits import Limits
 from skinrender.loading import load_model
@@ -128,10 +129,9 @@ def load_manifest(
 ) -> list[BatchJob]:
     """Read a ``.toml`` (or ``.json``) manifest and expand it; see :func:`parse_manifest`."""
     try:
-        with open(path, "rb") as file:
-            raw = file.read()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the manifest: {exc.strerror or exc}") from exc
+        raw = read_regular(path, Limits(), shown=path, where="manifest size")
+    except InputFileError as exc:
+        raise InputError(f"{path}: cannot read the manifest: {exc.reason}") from exc
     try:
         if path.lower().endswith(".json"):
             data = json.loads(raw.decode("utf-8"))

@@ -3,6 +3,8 @@
 Nothing here trusts the file: GLB lengths are checked against what is really there, JSON errors are
 wrapped into :class:`~skinrender.errors.GltfLoadError`, and a URI may only name a data: URI or a
 file inside the model's own folder (no scheme, no absolute path, no ``..`` escape, never a fetch).
+Files are read with :func:`~skinrender.inputs.read_regular`: a FIFO or a device is refused, not
+waited on or read without end.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ import struct
 import urllib.parse
 from dataclasses import dataclass
 
-from skinrender.errors import GltfLoadError
+from skinrender.errors import GltfLoadError, InputFileError
+from skinrender.inputs import read_regular
 from skinrender.limits import Limits, check_limit
 
 __all__ = ["Document", "read_document", "read_uri"]
@@ -42,15 +45,9 @@ def read_document(path: str | os.PathLike, limits: Limits) -> Document:
     """Read ``path`` (GLB or JSON glTF, sniffed from the first 4 bytes, not the extension)."""
     shown = os.fspath(path)
     try:
-        size = os.stat(path).st_size
-    except OSError as exc:
-        raise GltfLoadError(shown, f"cannot read the file ({exc.strerror or exc})") from exc
-    check_limit(limits, "max_file_bytes", size, shown, "file size", "bytes")
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as exc:
-        raise GltfLoadError(shown, f"cannot read the file ({exc.strerror or exc})") from exc
+        data = read_regular(path, limits, shown=shown)
+    except InputFileError as exc:
+        raise GltfLoadError(shown, f"cannot read the file: {exc.reason}") from exc
     folder = os.path.dirname(os.path.abspath(path))
     if data[:4] == GLB_MAGIC:
         text, bin_chunk = _split_glb(shown, data)
@@ -155,11 +152,8 @@ def read_uri(doc: Document, uri: str, where: str, limits: Limits) -> bytes:
     if os.path.commonpath([folder, target]) != folder:
         raise GltfLoadError(doc.path, f"{where} {shown!r} points outside the model's folder")
     try:
-        size = os.stat(target).st_size
-        check_limit(limits, "max_file_bytes", size, doc.path, where, "bytes")
-        with open(target, "rb") as f:
-            return f.read()
-    except FileNotFoundError as exc:
-        raise GltfLoadError(doc.path, f"{where} {shown!r} not found next to the file") from exc
-    except (OSError, ValueError) as exc:
-        raise GltfLoadError(doc.path, f"{where} {shown!r} cannot be read ({exc})") from exc
+        return read_regular(target, limits, shown=doc.path, where=where)
+    except InputFileError as exc:
+        if isinstance(exc.__cause__, FileNotFoundError):
+            raise GltfLoadError(doc.path, f"{where} {shown!r} not found next to the file") from exc
+        raise GltfLoadError(doc.path, f"{where} {shown!r} {exc.reason}") from exc
