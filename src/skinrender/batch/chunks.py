@@ -21,7 +21,9 @@ import numpy as np
 
 from skinrender.batch.manifest import BatchJob
 from skinrender.batch.work import JoinTask, RenderTask, TaskResult
-from skinrender.errors import OptionError, OutputError, OutputExistsError
+from skinrender.errors import InputFileError, OptionError, OutputError, OutputExistsError
+from skinrender.image_decode import open_image, read_pixels
+from skinrender.inputs import read_regular
 from skinrender.job import ExistingPolicy, RenderJob
 from skinrender.output.completeness import video_is_complete
 from skinrender.output.targets import parse_target, plan_outputs
@@ -141,8 +143,6 @@ def join_video(task: JoinTask) -> TaskResult:
     OutputError
         A chunk frame is missing or unreadable, or the encoder fails (the batch then removes the frames).
     """
-    import imageio.v3 as iio
-
     from skinrender.colour import parse_colour
     from skinrender.output import open_writer
 
@@ -162,19 +162,25 @@ def join_video(task: JoinTask) -> TaskResult:
         count=task.last - task.first + 1,
     ) as writer:
         for index in range(task.first, task.last + 1):
-            path = frames.frame_path(index)
-            try:
-                pixels = iio.imread(path)
-            except (OSError, ValueError) as exc:
-                raise OutputError(f"{video.path}: cannot read chunk frame {path}: {exc}") from exc
-            writer.write(index, _as_rgba(pixels))
+            writer.write(index, _chunk_frame(video.path, frames.frame_path(index), render))
         writer.close()
     shutil.rmtree(frames.folder, ignore_errors=True)
     return TaskResult(key=task.key, seconds=time.perf_counter() - started)
 
 
-def _as_rgba(pixels: np.ndarray) -> np.ndarray:
-    """(H, W, 3|4) uint8 -> (H, W, 4) uint8; an opaque PNG is stored without alpha, so add 255."""
-    if pixels.shape[2] == 4:
-        return pixels
-    return np.concatenate([pixels, np.full(pixels.shape[:2] + (1,), 255, np.uint8)], axis=2)
+def _chunk_frame(video: str, path: str, render: RenderJob) -> np.ndarray:
+    """Chunk frame ``path`` of ``video`` as (H, W, 4) uint8: a PNG of the job's size, opened as a
+    regular file and decoded as PNG only (the folder is ours, but a file in it may have been swapped)."""
+
+    def fail(reason: str) -> OutputError:
+        return OutputError(f"{video}: cannot read chunk frame {path}: {reason}")
+
+    try:
+        data = read_regular(path, render.limits)
+    except InputFileError as exc:
+        raise fail(exc.reason) from exc
+    size = (render.image.width, render.image.height)
+    with open_image(data, ("PNG",), fail) as image:
+        if image.size != size:
+            raise fail(f"it is {image.width}x{image.height}, the job renders {size[0]}x{size[1]}")
+        return read_pixels(image, fail, mode="RGBA")

@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from skinrender.errors import InputError, OptionError
+from skinrender.image_decode import open_image, read_pixels
+from skinrender.inputs import descriptor_path, open_regular, read_regular
 from skinrender.limits import Limits, check_limit
 
 __all__ = ["DiffReport", "ImageMetrics", "Thresholds", "compare_images", "compare_paths", "load_image"]
@@ -255,18 +257,19 @@ def _exr_pixels(path: Path, max_pixels: int) -> tuple[np.ndarray, np.ndarray]:
     from skinrender.colour import to_srgb8
 
     try:
-        with OpenEXR.File(str(path), header_only=True) as probe:
+        # OpenEXR only takes a name: it is given the file already opened and checked, by descriptor.
+        with open_regular(path) as file, OpenEXR.File(descriptor_path(file), header_only=True) as probe:
             low, high = probe.header()["dataWindow"]
-        check_limit(
-            Limits(max_diff_pixels=max_pixels),
-            "max_diff_pixels",
-            int(high[0] - low[0] + 1) * int(high[1] - low[1] + 1),
-            str(path),
-            "image",
-            "pixels",
-        )
-        with OpenEXR.File(str(path)) as exr:
-            channels = {name: ch.pixels for name, ch in exr.channels().items()}
+            check_limit(
+                Limits(max_diff_pixels=max_pixels),
+                "max_diff_pixels",
+                int(high[0] - low[0] + 1) * int(high[1] - low[1] + 1),
+                str(path),
+                "image",
+                "pixels",
+            )
+            with OpenEXR.File(descriptor_path(file)) as exr:
+                channels = {name: ch.pixels for name, ch in exr.channels().items()}
     except MemoryError:
         raise
     except InputError:
@@ -291,36 +294,22 @@ def _exr_pixels(path: Path, max_pixels: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _png_pixels(path: Path, max_pixels: int) -> tuple[np.ndarray, int]:
     """A PNG's pixels, (H, W, C) uint8 (an animated PNG's frames stacked top to bottom), and its frame count."""
-    import imageio.v3 as iio
-    from PIL import Image as PILImage
 
-    try:
-        with PILImage.open(path) as probe:
-            (width, height), frames = probe.size, getattr(probe, "n_frames", 1)
-    except PILImage.DecompressionBombError as exc:
-        found = [int(word.strip("(")) for word in str(exc).split() if word.strip("(").isdigit()]
-        width, height, frames = (found[0] if found else max_pixels + 1), 1, 1
-    except MemoryError:
-        raise
-    except Exception as exc:  # Pillow raises many unrelated types for damaged files
-        raise InputError(f"{path}: not a readable image ({exc})") from exc
-    check_limit(
-        Limits(max_diff_pixels=max_pixels),
-        "max_diff_pixels",
-        width * height * frames,
-        str(path),
-        "image" if frames == 1 else f"{frames} frames",
-        "pixels",
-    )
-    try:
-        # Name the plugin: imageio's fallback search warns (vendored tifffile) on bad files.
-        pixels = iio.imread(path, plugin="pillow")
-    except MemoryError:
-        raise
-    except Exception as exc:  # Pillow raises many unrelated types for damaged files
-        raise InputError(f"{path}: not a readable image ({exc})") from exc
-    if frames == 1:
-        pixels = pixels[None]
+    def fail(reason: str) -> InputError:
+        return InputError(f"{path}: not a readable image ({reason})")
+
+    data = read_regular(path, Limits(), shown=str(path))
+    with open_image(data, ("PNG",), fail) as image:
+        (width, height), frames = image.size, getattr(image, "n_frames", 1)
+        check_limit(
+            Limits(max_diff_pixels=max_pixels),
+            "max_diff_pixels",
+            width * height * frames,
+            str(path),
+            "image" if frames == 1 else f"{frames} frames",
+            "pixels",
+        )
+        pixels = read_pixels(image, fail, every_frame=True)
     if pixels.ndim == 3:  # grey frames
         pixels = pixels[..., None]
     if pixels.dtype == np.uint16:
@@ -336,8 +325,6 @@ def _png_pixels(path: Path, max_pixels: int) -> tuple[np.ndarray, int]:
 def _read(path: str | Path, max_pixels: int) -> tuple[np.ndarray, np.ndarray | None, int]:
     """(pixels, mask of pixels that are not numbers or None, frame count)."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such image file")
     if path.suffix.lower() == ".exr":
         return (*_exr_pixels(path, max_pixels), 1)
     pixels, frames = _png_pixels(path, max_pixels)

@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from skinrender.errors import InputError
+from skinrender.image_decode import open_image, read_pixels
+from skinrender.inputs import descriptor_path, open_regular
 
 __all__ = ["IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "ReviewItem", "collect_items", "representative_frame"]
 
@@ -67,12 +69,12 @@ class ReviewItem:
         return self.files[0] if self.kind == "video" else self.files[len(self.files) // 2]
 
 
-def _ffmpeg(path: str, arguments: list[str]) -> subprocess.CompletedProcess:
+def _ffmpeg(path: str, arguments: list[str], keep: int) -> subprocess.CompletedProcess:
     import imageio_ffmpeg
 
     command = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostdin", *arguments]
     try:
-        return subprocess.run(command, capture_output=True, timeout=FFMPEG_TIMEOUT, check=False)
+        return subprocess.run(command, capture_output=True, timeout=FFMPEG_TIMEOUT, check=False, pass_fds=(keep,))
     except subprocess.TimeoutExpired:
         raise InputError(f"{path}: ffmpeg took more than {FFMPEG_TIMEOUT:g} s to read a frame") from None
 
@@ -82,21 +84,26 @@ def _video_frame(path: str) -> np.ndarray:
 
     The middle rather than the first frame: clips often start in a neutral or blend-in pose.
     ffmpeg prints the duration when it opens the file; a video without one (or whose middle
-    cannot be reached) is shown by its first frame.
+    cannot be reached) is shown by its first frame. ffmpeg reads the file opened and checked
+    here, through its descriptor: a FIFO or a device named ``.mp4`` is refused, not waited on.
     """
-    import imageio.v3 as iio
 
-    source = f"file:{os.path.abspath(path)}"  # a ':' in the name is never taken for a protocol
-    probe = _ffmpeg(path, ["-i", source])  # no output named: ffmpeg describes the input, then stops
-    duration = _DURATION.search(probe.stderr.decode(errors="replace"))
-    seconds = 0.0 if duration is None else sum(float(x) * 60**i for i, x in enumerate(reversed(duration.groups())))
-    for seek in ([seconds / 2] if seconds > 0 else []) + [0.0]:
-        grab = _ffmpeg(path, ["-v", "error", "-ss", f"{seek:.3f}", "-i", source, *ONE_PNG_FRAME])
-        if grab.returncode == 0 and grab.stdout:
-            rgb = iio.imread(grab.stdout, extension=".png", plugin="pillow")
-            return np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=2)
+    def fail(reason: str) -> InputError:
+        return InputError(f"{path}: not a readable video ({reason})")
+
+    with open_regular(path) as file:
+        source = f"file:{descriptor_path(file)}"  # "file:": a ':' in a name is never taken for a protocol
+        probe = _ffmpeg(path, ["-i", source], file.fileno())  # no output named: ffmpeg describes the input
+        duration = _DURATION.search(probe.stderr.decode(errors="replace"))
+        seconds = 0.0 if duration is None else sum(float(x) * 60**i for i, x in enumerate(reversed(duration.groups())))
+        for seek in ([seconds / 2] if seconds > 0 else []) + [0.0]:
+            grab = _ffmpeg(path, ["-v", "error", "-ss", f"{seek:.3f}", "-i", source, *ONE_PNG_FRAME], file.fileno())
+            if grab.returncode == 0 and grab.stdout:
+                with open_image(grab.stdout, ("PNG",), fail) as image:
+                    rgb = read_pixels(image, fail, mode="RGB")
+                return np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=2)
     reason = grab.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no frames"]
-    raise InputError(f"{path}: not a readable video ({reason[0]})")
+    raise fail(reason[0])
 
 
 def representative_frame(item: ReviewItem) -> np.ndarray:
@@ -168,7 +175,8 @@ def collect_items(paths: Sequence[str | Path], *, exclude: Sequence[str | Path] 
         path = Path(given)
         if not path.exists():
             raise InputError(f"{path}: no such file or folder")
-        if path.is_file():
+        if not path.is_dir():
+            open_regular(path).close()  # a FIFO or a device given by name is refused by name
             if path.suffix.lower() not in IMAGE_SUFFIXES + VIDEO_SUFFIXES:
                 raise InputError(f"{path}: not a video or image ({', '.join(IMAGE_SUFFIXES + VIDEO_SUFFIXES)})")
             items.append(ReviewItem(path.name, (str(path),)))
