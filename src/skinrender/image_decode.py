@@ -12,7 +12,8 @@ twice 89 M pixels) that no ``--limit`` reaches, so a 180 M-pixel texture that
 against the job's limit (``max_texture_pixels``, ``max_diff_pixels``) before it decodes a pixel, so
 Pillow's check is switched off while :func:`open_image` reads a header. It is a module global of
 Pillow's, consulted only when ``Image.open`` reads the header, so it is set and restored under a
-lock around that call alone: decodes in several threads never see each other's setting.
+lock around that call alone: skinrender's decodes in several threads never race on it (other code
+that opens an image in that instant, in another thread, would find the check off too).
 
 ::
 
