@@ -17,6 +17,7 @@ from skinrender.asset import Asset, Material, TextureRef
 from skinrender.colour import hex_colour, joint_colours
 from skinrender.errors import OptionError
 from skinrender.renderer.scene import Bones, Draw, MaterialData, MeshData, TextureData, TextureSlot
+from skinrender.terminal import printable
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,7 @@ def heat_matrices(asset: Asset, draw_list: DrawList, name: str) -> tuple[int, ..
             )
         close = difflib.get_close_matches(name, known, n=5, cutoff=0.4)
         close += [k for k in known if name.lower() in k.lower() and k not in close][: 5 - len(close)]
-        hint = f"did you mean {', '.join(close)}? " if close else ""
+        hint = f"did you mean {', '.join(printable(c) for c in close)}? " if close else ""  # names from the file
         raise OptionError(
             f"{asset.path} has no joint of that name; {hint}`skinrender info` lists all {len(known)} joints",
             option="joint",

@@ -17,6 +17,8 @@ import sys
 import time
 from typing import Any, TextIO
 
+from skinrender.terminal import printable
+
 __all__ = ["PROGRESS_MODES", "ProgressLine", "resolve_mode"]
 
 PROGRESS_MODES = ("auto", "bar", "plain", "json", "none")
@@ -114,7 +116,7 @@ class ProgressLine:
                 + (f" ({failed} failed)" if failed else "")
                 + "  "
             )
-        job = f"  {context['job']}" if context.get("job") else ""
+        job = f"  {printable(context['job'])}" if context.get("job") else ""  # a name from a manifest
         eta_text = "--" if eta is None else f"{eta:.0f} s"
         counts = f"{done}/{total} frames  {fps:5.1f} fps  eta {eta_text}"
         if self.mode == "bar":

@@ -16,6 +16,7 @@ from typing import Any
 
 from skinrender import __version__
 from skinrender.cli import batch, diff, info, pose, render, sheet
+from skinrender.cli.streams import guarded_streams, open_closed_descriptors, printable_lines
 from skinrender.errors import OptionError, SkinrenderError
 
 __all__ = ["build_parser", "main", "parse_arguments"]
@@ -44,6 +45,15 @@ try 'skinrender --help' for the commands and render options, 'skinrender COMMAND
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; its exit code. Closed standard descriptors are opened on /dev/null before
+    anything else opens a file, and text the terminal cannot take fails nothing (see
+    :mod:`skinrender.cli.streams`)."""
+    open_closed_descriptors()
+    with guarded_streams():
+        return _run(argv)
+
+
+def _run(argv: Sequence[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
         print(USAGE, file=sys.stderr)
@@ -54,12 +64,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     stops = [sig for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if sig is not None]
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in stops}  # a closed terminal stops cleanly too
     try:
-        return int(args.handler(args))
+        code = int(args.handler(args))
+        sys.stdout.flush()  # here, so that a disk full under `> file` is an output failure like any other
+        return code
     except SkinrenderError as exc:
         if args.debug:
-            traceback.print_exc()
+            _print_traceback()
         message = exc.spelled("flag") if isinstance(exc, OptionError) else str(exc)
-        print(f"error: {message}", file=sys.stderr)
+        # a message may quote any name from a file: escaped here once, for every error
+        print(f"error: {printable_lines(message)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
@@ -71,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 1
     except Exception:  # a bug, not bad input: show everything
-        traceback.print_exc()
+        _print_traceback()
         print("error: internal error in skinrender (a bug; please report it with the traceback above)", file=sys.stderr)
         return EXIT_INTERNAL
     finally:
@@ -81,6 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _raise_interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
+
+
+def _print_traceback() -> None:
+    """The exception being handled, as ``traceback.print_exc`` shows it, with its text escaped."""
+    print(printable_lines(traceback.format_exc().rstrip("\n")), file=sys.stderr)
 
 
 class Parser(argparse.ArgumentParser):

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from skinrender.cli.output import check_free, print_warnings, text_stream, write_report
 from skinrender.cli.render import add_run_arguments, plural
+from skinrender.cli.streams import printable_lines
 from skinrender.errors import OptionError
 from skinrender.progress import ProgressLine
 
@@ -81,12 +82,12 @@ def run(args: argparse.Namespace) -> int:
         gallery=args.gallery,
         allow_outside_outputs=args.allow_outside_outputs,
     )
-    if args.report:
+    if args.report:  # first: nothing printed on stderr can lose it
         write_report(args.report, report.to_json(), args.overwrite)
     for job, outcome in zip(report.jobs, report.outcomes):
         print_warnings(outcome.warnings, job.model, name=job_label(job))
         for note in outcome.retried_after:
-            print(f"warning: {job_label(job)}: {note}; retried", file=sys.stderr)
+            print(printable_lines(f"warning: {job_label(job)}: {note}; retried"), file=sys.stderr)
     if not args.quiet:
         frames = sum(outcome.frames for outcome in report.outcomes)
         print(
@@ -95,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     for index in report.failed:
-        print(f"failed: {report.jobs[index].source}: {report.outcomes[index].error}", file=sys.stderr)
+        print(printable_lines(f"failed: {report.jobs[index].source}: {report.outcomes[index].error}"), file=sys.stderr)
     return report.exit_code
 
 
@@ -105,17 +106,19 @@ def list_jobs(manifest: str, report: str | None, overwrite: bool = False, allow_
     from skinrender.cli.plan import describe_plan, format_plan
 
     jobs = load_manifest(manifest, allow_outside_outputs=allow_outside_outputs)
+    plans: list[dict[str, Any]] = [
+        {"job": job.source, "error": str(job.error)}
+        if job.error is not None or job.render is None
+        else describe_plan(job.source, job.anim, job.render, job.frames, job.total)
+        for job in jobs
+    ]
+    if report:  # first: nothing printed on stderr can lose it
+        write_report(report, {"manifest": manifest, "jobs": plans}, overwrite)
     stream = text_stream(report)
-    plans: list[dict[str, Any]] = []
-    for job in jobs:
-        if job.error is not None or job.render is None:
-            plans.append({"job": job.source, "error": str(job.error)})
-            print(f"{job.source}: cannot run: {job.error}", file=stream)
-            continue
-        plans.append(describe_plan(job.source, job.anim, job.render, job.frames, job.total))
-        print(format_plan(plans[-1]), file=stream)
+    for plan in plans:
+        # names, clips and outputs come from the manifest: escaped for the terminal
+        text = f"{plan['job']}: cannot run: {plan['error']}" if "error" in plan else format_plan(plan)
+        print(printable_lines(text), file=stream)
     frames = sum(plan.get("frames", 0) for plan in plans)
     print(f"{plural(len(jobs), 'job')}, {plural(frames, 'frame')}", file=stream)
-    if report:
-        write_report(report, {"manifest": manifest, "jobs": plans}, overwrite)
     return 2 if any("error" in plan for plan in plans) else 0

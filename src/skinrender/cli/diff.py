@@ -6,6 +6,7 @@ import argparse
 
 from skinrender.cli.options import add_options, given_options
 from skinrender.cli.output import check_free, text_stream, write_report
+from skinrender.cli.streams import printable_lines
 
 HELP = "compare images or frame folders (golden tests)"
 
@@ -54,9 +55,10 @@ def run(args: argparse.Namespace) -> int:
     given = {"tolerance": args.tolerance, "max_rms": args.max_rms, "max_bad_pixels": args.max_bad_pixels}
     thresholds = Thresholds(**{k: v for k, v in given.items() if v is not None})
     report = compare_paths(args.a, args.b, thresholds, max_pixels=max_pixels)
-    print(report.format(), file=text_stream(args.json))  # stdout stays pure JSON
-    if args.json:
+    if args.json:  # first: nothing printed on stderr can lose it
         write_report(args.json, report.to_json(), args.overwrite)
+    # file names come from the folders: escaped for the terminal; stdout stays pure JSON
+    print(printable_lines(report.format()), file=text_stream(args.json))
     if args.out:
         names = list(report.failed) or list(report.metrics)
         if names:

@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import textwrap
+from typing import Any
 
 import numpy as np
 
 from skinrender.asset import Asset
 from skinrender.cli.options import add_options, given_options
+from skinrender.terminal import printable
 
 HELP = "list a model's animations, skins and meshes"
 
@@ -33,11 +35,11 @@ def run(args: argparse.Namespace) -> int:
         with RenderDevice(job.backend, job.device) as device:
             info["gl"] = device.gl_info()
     if args.json:
-        print(json.dumps(info, indent=2))
+        print(json.dumps(info, indent=2))  # json escapes control characters itself
     else:
         print(format_text(info))
         for key, value in info.get("gl", {}).items():
-            print(f"gl {key}: {value}")
+            print(printable(f"gl {key}: {value}"))
     return 0
 
 
@@ -117,6 +119,9 @@ def describe(asset: Asset, label: str) -> dict:
 
 
 def format_text(info: dict) -> str:
+    """The text form of :func:`describe`, every name in it escaped for the terminal (a name is
+    whatever the file's author wrote: ``ESC]52`` would write the clipboard)."""
+    info = escaped(info)
     lines = [f"{info['model']}" + (f"  (generator: {info['generator']})" if info["generator"] else "")]
     anims = info["animations"]
     lines.append(f"animations ({len(anims)}):")
@@ -170,6 +175,17 @@ def format_text(info: dict) -> str:
     for w in info["warnings"]:
         lines.append(f"warning: {w}")
     return "\n".join(lines)
+
+
+def escaped(value: Any) -> Any:
+    """``value`` with every string in it, at any depth, through :func:`~skinrender.terminal.printable`."""
+    if isinstance(value, str):
+        return printable(value)
+    if isinstance(value, dict):
+        return {key: escaped(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [escaped(item) for item in value]
+    return value
 
 
 def rest_bounds(asset: Asset) -> dict | None:

@@ -15,6 +15,7 @@ from typing import TextIO
 
 from skinrender.atomic import write_json
 from skinrender.errors import OutputExistsError
+from skinrender.terminal import printable
 
 __all__ = ["STDOUT", "check_free", "print_warnings", "text_stream", "write_report"]
 
@@ -46,14 +47,17 @@ def text_stream(*reports: str | None) -> TextIO:
 def print_warnings(warnings: Sequence[str], model: str | None, name: str | None = None) -> None:
     """What the loader repaired, on stderr, capped (all of them: `skinrender info MODEL`).
 
-    ``name`` prefixes each line (default: the model's file name; a batch passes the job's).
+    ``name`` prefixes each line (default: the model's file name; a batch passes the job's, from
+    its manifest); every line is escaped (:func:`~skinrender.terminal.printable`).
     """
     name = name or (os.path.basename(model) if model else "dancer")
     shown = MAX_WARNINGS_SHOWN if len(warnings) > MAX_WARNINGS_SHOWN + 1 else len(warnings)
     for line in warnings[:shown]:
-        print(f"warning: {name}: {line}", file=sys.stderr)
+        print(printable(f"warning: {name}: {line}"), file=sys.stderr)
     if len(warnings) > shown:
         print(
-            f"warning: {name}: ... and {len(warnings) - shown} more (`skinrender info {model or ''}` lists them all)",
+            printable(
+                f"warning: {name}: ... and {len(warnings) - shown} more (`skinrender info {model or ''}` lists them all)"
+            ),
             file=sys.stderr,
         )

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from skinrender.cli.options import add_options, given_options
 from skinrender.cli.output import check_free, print_warnings, text_stream, write_report
 from skinrender.progress import PROGRESS_MODES, ProgressLine
+from skinrender.terminal import printable
 
 if TYPE_CHECKING:
     from skinrender.job import RenderJob
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         return dry_run(job, args.report)
     with ProgressLine(args.progress, quiet=args.quiet) as line:
         report = run_job(job, progress=line.update)
-    if args.report:
+    if args.report:  # first: nothing printed on stderr can lose it
         write_report(args.report, report.to_json(), overwrite)
     print_warnings(report.warnings, job.model)
     if not args.quiet:
@@ -87,9 +88,9 @@ def dry_run(job: RenderJob, report: str | None) -> int:
     plan = plan_frames(job.time, length, max_frames=job.limits.max_frames)
     output_target(job, plan)  # refuses what the render would refuse
     described = describe_plan(model_label(asset, job.model), job.timeline, job, plan.indices, plan.total)
-    print(format_plan(described), file=text_stream(report))
-    if report:
+    if report:  # first: nothing printed on stderr can lose it
         write_report(report, {"jobs": [described]}, job.output.existing == "overwrite")
+    print(printable(format_plan(described)), file=text_stream(report))
     return 0
 
 

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from skinrender.options import size
+from skinrender.terminal import printable
 
 HELP = "write a contact sheet and an HTML gallery of rendered outputs"
 
@@ -45,5 +46,5 @@ def run(args: argparse.Namespace) -> int:
     page = sheet_command(
         args.paths, args.out, columns=args.columns, thumb_size=thumb_size, title=args.title, overwrite=args.overwrite
     )
-    print(f"wrote {page}", file=sys.stderr)
+    print(printable(f"wrote {page}"), file=sys.stderr)
     return 0

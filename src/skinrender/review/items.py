@@ -72,7 +72,9 @@ def _ffmpeg(path: str, arguments: list[str]) -> subprocess.CompletedProcess:
 
     command = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostdin", *arguments]
     try:
-        return subprocess.run(command, capture_output=True, timeout=FFMPEG_TIMEOUT, check=False)
+        return subprocess.run(
+            command, stdin=subprocess.DEVNULL, capture_output=True, timeout=FFMPEG_TIMEOUT, check=False
+        )
     except subprocess.TimeoutExpired:
         raise InputError(f"{path}: ffmpeg took more than {FFMPEG_TIMEOUT:g} s to read a frame") from None
 
