@@ -122,7 +122,8 @@ class AnimationNotFoundError(InputError):
         lines = [f"animation {name!r} not found in {path}."]
         if available:
             lines.append(f"Available animations ({len(available)}):")
-            lines += [f"    {i:<3d}{n!r:<26s}{d:6.2f} s" for i, n, d in available]  # repr: a name is the file's text
+            # repr, like the hint below: a name is the file's text, control characters and all
+            lines += [f"    {i:<3d}{n!r:<26s}{d:6.2f} s" for i, n, d in available]
             names = {n.lower(): n for _, n, _ in available}
             close = difflib.get_close_matches(name.lower(), list(names), n=1, cutoff=0.5)
             hint = f"Did you mean {names[close[0]]!r}? " if close else ""

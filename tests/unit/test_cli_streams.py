@@ -25,7 +25,8 @@ from tests.fixtures import builders
 from tests.unit.test_cli_run import FakeRenderDevice
 from tests.unit.test_output_video import _decode as decode_video
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[2]  # the fake-GL script imports tests/ from here
+SOURCE = Path(skinrender.__file__).resolve().parents[1]  # the skinrender these tests import, run too
 TIMEOUT = 60  # seconds: a regression that hangs fails instead
 CLIPBOARD = "\x1b]52;c;cHduZWQ=\x07"  # OSC 52: writes the clipboard in several terminals
 CLEAR = "\x1b[2J"  # clears the screen
@@ -47,7 +48,7 @@ def run_cli(*args: str, close: int | None = None, fake_gl: bool = False, **kwarg
     command = [sys.executable, *(["-c", FAKE_GL_MAIN] if fake_gl else ["-m", "skinrender"]), *args]
     if close is not None:
         command = ["sh", "-c", f'exec "$@" {close}>&-', "sh", *command]
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    env = {**os.environ, "PYTHONPATH": str(SOURCE)}
     kwargs.setdefault("stdout", subprocess.PIPE)
     kwargs.setdefault("stderr", subprocess.PIPE)
     return subprocess.run(command, env=env, cwd=ROOT, timeout=TIMEOUT, check=False, **kwargs)

@@ -46,8 +46,8 @@ try 'skinrender --help' for the commands and render options, 'skinrender COMMAND
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; its exit code. Closed standard descriptors are opened on /dev/null before
-    anything else opens a file, and text the terminal cannot take fails nothing (see
-    :mod:`skinrender.cli.streams`)."""
+    anything else opens a file, and text written to a stdout whose reader has left, or to a broken
+    stderr, fails nothing (see :mod:`skinrender.cli.streams`)."""
     open_closed_descriptors()
     with guarded_streams():
         return _run(argv)
