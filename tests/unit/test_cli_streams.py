@@ -15,6 +15,9 @@ import numpy as np
 import pytest
 
 import skinrender.renderer
+from skinrender.batch.manifest import load_manifest
+from skinrender.batch.run import BatchReport, JobOutcome
+from skinrender.batch.work import TaskResult
 from skinrender.cli import main
 from skinrender.errors import AnimationNotFoundError
 from skinrender.golden import write_png
@@ -227,3 +230,29 @@ def test_progress_lines_show_job_names_escaped():
         stream = io.StringIO()
         ProgressLine(mode, stream).update(1, 1, job=f"walk{CLEAR}.mp4")
         assert_escaped(stream.getvalue().replace("\r\x1b[2K", ""), f"walk{CLEAR}.mp4")  # the bar's own redraw stays
+
+
+def test_batch_failure_retry_and_warning_lines_show_names_escaped(tmp_path, capsys, monkeypatch):
+    model = hostile_model(tmp_path)
+    manifest = tmp_path / "jobs.toml"
+    manifest.write_text(f'[[job]]\nmodel = "{Path(model).name}"\nframes = 2\nout = "out\\u001b[2J/"\n')
+
+    def failed_batch(path, **kwargs):
+        jobs = load_manifest(path)
+        outcome = JobOutcome(retried_after=[f"attempt 1: joint tip{CLIPBOARD} crashed"])
+        outcome.add(TaskResult(0, error=f"clip bend{CLIPBOARD}\nwent wrong", warnings=(f"mesh strip{CLEAR}",)), 2)
+        return BatchReport(path, jobs, [outcome])
+
+    monkeypatch.setattr("skinrender.batch.run_batch", failed_batch)
+    assert main(["batch", str(manifest)]) == 1
+    err = capsys.readouterr().err
+    assert_escaped(err, f"out{CLEAR}", f"tip{CLIPBOARD}", f"bend{CLIPBOARD}", f"strip{CLEAR}")
+    assert f"bend{CLIPBOARD}\nwent wrong".replace("\x1b", "\\x1b").replace("\x07", "\\x07") in err  # lines kept
+
+
+def test_diff_text_shows_file_names_escaped(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    write_png(str(a / f"frame{CLEAR}.png"), np.zeros((4, 4, 4), np.uint8))
+    assert main(["diff", str(a), str(b)]) == 1
+    assert_escaped(capsys.readouterr().out, f"frame{CLEAR}.png: missing")
