@@ -108,7 +108,7 @@ def guarded_streams() -> Iterator[None]:
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
-            except OutputError:  # the command's own flush reported it already, or it failed first
+            except OutputError:  # after a failed command only (main flushes after a success): its code stands
                 pass
         sys.stdout, sys.stderr = saved
 
