@@ -113,11 +113,22 @@ def test_refuse_without_existing_files_plans_every_frame_and_the_writer_makes_th
     assert sorted(os.listdir(tmp_path / "a" / "b")) == ["0000.png"]
 
 
+def _whole_exr(path) -> bytes:
+    """The bytes of a whole 1-frame EXR (written by skinrender's own EXR writer at ``path``)."""
+    target = parse_target(str(path), frame_count=1)
+    with open_writer(target, fps=30, width=4, height=3, alpha=True, spec=OutputSpec(path=target.path)) as writer:
+        writer.write(0, np.ones((3, 4, 4), np.float32))
+    data = path.read_bytes()
+    path.unlink()
+    return data
+
+
 def test_skip_drops_existing_frames_and_overwrite_keeps_all(tmp_path):
     target = parse_target(str(tmp_path / "####.exr"))
-    (tmp_path / "0011.exr").write_bytes(b"x")
-    (tmp_path / "0013.exr").write_bytes(b"x")
-    (tmp_path / "0099.exr").write_bytes(b"x")  # outside this chunk: irrelevant
+    whole = _whole_exr(tmp_path / "whole.exr")
+    (tmp_path / "0011.exr").write_bytes(whole)
+    (tmp_path / "0013.exr").write_bytes(whole)
+    (tmp_path / "0099.exr").write_bytes(whole)  # outside this chunk: irrelevant
     chunk = range(10, 15)
     assert list(plan_outputs(target, chunk, "skip")) == [10, 12, 14]
     assert list(plan_outputs(target, chunk, "overwrite")) == [10, 11, 12, 13, 14]

@@ -52,10 +52,17 @@ class FrameWriter(Protocol):
         "linear": frames are (H, W, 4) float32, linear, premultiplied alpha, plus depth (EXR).
     encode_seconds : float
         Time spent encoding so far (for the run report).
+    published : int
+        Frames of this run now under their final names (what the run reports it wrote); after an
+        interruption, those kept whole.
+    kept : int
+        Frames not published because ``"skip"`` found a finished output there and kept it.
     """
 
     wants: Literal["srgb8", "linear"]
     encode_seconds: float
+    published: int
+    kept: int
 
     def write(self, index: int, rgba: np.ndarray, depth: np.ndarray | None = None) -> None:
         """Write frame ``index`` (its number in the whole render); depth is (H, W) float32 (1e10 where empty)."""
@@ -110,7 +117,8 @@ def open_writer(
         Keep the alpha channel (PNG RGBA, mov/webm with alpha); False writes opaque RGB.
     spec : OutputSpec
         crf, preset, codec (video), exr_float, exr_depth (EXR), pad (odd sizes for mp4), and
-        ``existing``, the policy each file is published under.
+        ``existing``, the policy each file is published under (under ``"skip"`` an unfinished
+        existing output is replaced: :func:`~skinrender.output.completeness.publish_policy`).
     frames : (first, last), optional
         The frame numbers this writer will write. An image sequence locks only that range (the
         chunks of one batch job write disjoint ranges of a sequence at once); without it, an

@@ -5,7 +5,8 @@ its final name by the run's existing-output policy (:mod:`skinrender.atomic`), s
 only ever appears whole and never through a planted link. Two workers encode while the caller renders
 (zlib and the numpy filtering release the GIL), and at most ``max_pending`` frames wait, so memory
 stays bounded whatever the frame count. A worker's failure surfaces as :class:`OutputError` on the
-next ``write`` or on ``close``.
+next ``write`` or on ``close``. ``published`` counts the frames this writer put under their names
+and ``kept`` those whose finished file it found there and kept (``"skip"``).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from skinrender.atomic import TemporaryOutput, describe_os_error, sync_folder
 from skinrender.errors import OutputError
+from skinrender.output.completeness import frame_is_finished, publish_policy
 from skinrender.output.lifecycle import WriterLifecycle
 from skinrender.output.targets import Target
 
@@ -53,6 +55,8 @@ class ImageSequenceWriter(WriterLifecycle):
         self._existing = existing
         self.wants = wants
         self.encode_seconds = 0.0
+        self.published = 0
+        self.kept = 0
         self._shape = (height, width, 4)
         self._dtype = np.dtype(np.uint8 if wants == "srgb8" else np.float32)
         self._save = save
@@ -113,20 +117,28 @@ class ImageSequenceWriter(WriterLifecycle):
         self._pool = None
         for _, future in self._pending:
             if not future.cancelled() and future.exception() is None:
-                self.encode_seconds += future.result()
+                self._account(*future.result())
         self._pending.clear()
 
-    def _publish(self, path: str, rgba: np.ndarray, depth: np.ndarray | None, extra: Mapping[str, Any]) -> float:
+    def _publish(
+        self, path: str, rgba: np.ndarray, depth: np.ndarray | None, extra: Mapping[str, Any]
+    ) -> tuple[float, bool]:
         started = time.perf_counter()
+        existing = publish_policy(self._existing, path, lambda name: frame_is_finished(name, self.target.format))
         # The folder is synced once for all frames, in close().
-        out = TemporaryOutput(path, existing=self._existing, sync_dir=False)
+        out = TemporaryOutput(path, existing=existing, sync_dir=False)
         try:
             self._save(out, rgba, depth, **extra)
         except BaseException:
             out.discard()
             raise
-        out.commit()
-        return time.perf_counter() - started
+        published = out.commit()
+        return time.perf_counter() - started, published
+
+    def _account(self, seconds: float, published: bool) -> None:
+        self.encode_seconds += seconds
+        self.published += published
+        self.kept += not published
 
     def _collect_finished(self) -> None:
         """Account for finished frames and raise the first failure among those already done."""
@@ -142,7 +154,7 @@ class ImageSequenceWriter(WriterLifecycle):
     def _collect_oldest(self) -> None:
         path, future = self._pending[0]
         try:
-            seconds = future.result()
+            result = future.result()
         except OSError as exc:
             self._pending.popleft()
             raise OutputError(describe_os_error(exc, path)) from exc
@@ -150,4 +162,4 @@ class ImageSequenceWriter(WriterLifecycle):
             self._pending.popleft()
             raise
         self._pending.popleft()
-        self.encode_seconds += seconds
+        self._account(*result)

@@ -143,9 +143,10 @@ def plan_outputs(target: Target, frame_indices: Sequence[int], policy: str) -> C
         of millions of frames is planned at once; the folder is listed once).
     policy : "refuse", "overwrite" or "skip"
         refuse: any existing output raises and nothing is touched. overwrite: render all.
-        skip: leave existing frame files (or an existing complete video) alone and render the
-        rest; a video that holds fewer frames than this render writes (an interrupted one) is
-        rendered again (:mod:`skinrender.output.completeness`).
+        skip: leave finished frame files (or an existing complete video) alone and render the
+        rest; a frame file that is not whole (0 bytes, cut short) and a video that holds fewer
+        frames than this render writes (an interrupted one) are rendered again, and the writer
+        replaces them (:mod:`skinrender.output.completeness`).
 
     Returns
     -------
@@ -156,6 +157,8 @@ def plan_outputs(target: Target, frame_indices: Sequence[int], policy: str) -> C
     ------
     OutputExistsError
         policy "refuse" and outputs exist; names how many, the first, and both flags.
+    InputFileError
+        policy "skip" and something that is not a regular file (a FIFO, a folder) is at an output's name.
     """
     if policy not in ("refuse", "overwrite", "skip"):
         raise ValueError(f"policy must be 'refuse', 'overwrite' or 'skip', got {policy!r}")
@@ -181,7 +184,7 @@ def plan_outputs(target: Target, frame_indices: Sequence[int], policy: str) -> C
                 "use --overwrite to replace them or --skip-existing to render only the missing frames"
             )
         if existing and policy == "skip":
-            todo = _Without(frame_indices, frozenset(existing))
+            todo = _Without(frame_indices, frozenset(_finished_frames(target, existing)))
     return todo
 
 
@@ -199,6 +202,13 @@ def _existing_frames(target: Target, frames: Sequence[int], present: set[str]) -
             if index in frames and os.path.basename(target.frame_path(index)) == name:
                 found.append(index)
     return sorted(found)
+
+
+def _finished_frames(target: Target, existing: list[int]) -> list[int]:
+    """The frames of ``existing`` whose files are whole (a few bytes read from each, no decoding)."""
+    from skinrender.output.completeness import frame_is_finished
+
+    return [i for i in existing if frame_is_finished(target.frame_path(i), target.format)]
 
 
 class _Without(Collection[int]):
