@@ -29,7 +29,7 @@ from skinrender.job import RenderJob
 from skinrender.limits import chunk_frames
 from skinrender.loading import load_model, model_label
 from skinrender.options import spans_text
-from skinrender.output import alpha_warning, open_writer
+from skinrender.output import FrameWriter, alpha_warning, open_writer
 from skinrender.output.exr import camera_header
 from skinrender.output.targets import Target, parse_target, plan_outputs
 from skinrender.output.video import fps_fraction
@@ -124,6 +124,7 @@ def run(
 
     image = job.image
     span = (prepared.plan.indices[0], prepared.plan.indices[-1])  # sorted: the frames this run may write (the lock)
+    writer: FrameWriter | None = None
     try:
         with ExitStack() as stack:
             writer = stack.enter_context(
@@ -147,23 +148,35 @@ def run(
             renderer.upload(prepared.draw_list.meshes)
             report.gl = dict(renderer.info)
             timings_before = dict(renderer.timings)
-            for index, frame in zip(todo, renderer.render_many(prepared.frame_inputs(todo))):
+            for sent, (index, frame) in enumerate(zip(todo, renderer.render_many(prepared.frame_inputs(todo))), 1):
                 writer.write(int(index), frame.rgba, frame.depth)
-                report.frames += 1
                 if progress is not None:
-                    progress(report.frames, len(todo))
+                    progress(sent, len(todo))
             report.stages.update({k: v - timings_before.get(k, 0.0) for k, v in renderer.timings.items()})
             writer.close()
             report.stages["encode"] = writer.encode_seconds
     except KeyboardInterrupt:
         # the writer has already kept every whole frame (and closed a video so that it plays)
-        raise Interrupted(
-            f"interrupted after {report.frames} of {len(todo)} frames; {job.output.path} "
-            "holds the whole frames written so far"
-        ) from None
+        raise Interrupted(_interrupted(target, writer, len(todo))) from None
+    # What was published, not what was sent: a frame whose finished file appeared meanwhile was kept.
+    report.frames, report.skipped = writer.published, report.skipped + writer.kept
     report.stages["sample"] = prepared.sample_seconds
     report.seconds = time.perf_counter() - started
     return report
+
+
+def _interrupted(target: Target, writer: FrameWriter | None, total: int) -> str:
+    """What an interrupted run says it left: the frames its writer published, and where."""
+    published = 0 if writer is None else writer.published
+    said = f"interrupted after {published} of {total} frames"
+    if published == 0:
+        return f"{said}; none was written"
+    if target.kind == "video":
+        return (
+            f"{said}; {target.path} holds those {published} frames (an incomplete video: "
+            "--skip-existing renders it again)"
+        )
+    return f"{said}; each is whole, as {target.path}"
 
 
 def output_target(job: RenderJob, plan: FramePlan) -> Target:
