@@ -221,11 +221,12 @@ def test_overwrite_replaces_every_frame(gl_ctx, tmp_path):
 def test_skip_existing_renders_only_the_missing_frames(gl_ctx, tmp_path):
     assert render("--frames", "3", "--out", f"{tmp_path}/") == 0
     kept = tmp_path / "frame_0000.png"
-    kept.write_bytes(b"kept")  # a stand-in that must not be re-rendered
+    stand_in = iio.imwrite("<bytes>", np.zeros((2, 2, 3), np.uint8), extension=".png")
+    kept.write_bytes(stand_in)  # a whole PNG (not this render's frame) that must not be re-rendered
     os.unlink(tmp_path / "frame_0002.png")
     report = tmp_path.parent / f"{tmp_path.name}-report.json"
     assert render("--frames", "3", "--skip-existing", "--report", str(report), "--out", f"{tmp_path}/") == 0
-    assert kept.read_bytes() == b"kept"
+    assert kept.read_bytes() == stand_in
     assert files(tmp_path) == ["frame_0000.png", "frame_0001.png", "frame_0002.png"]
     assert read_png(tmp_path / "frame_0002.png").shape == (48, 64, 3)
     data = json.loads(report.read_text())

@@ -185,6 +185,29 @@ def test_a_whole_video_is_complete_and_skipped(tmp_path, fmt):
     assert list(plan_outputs(parse_target(str(path)), range(5), "skip")) == []
 
 
+def test_skip_replaces_an_incomplete_video_and_keeps_a_complete_one(tmp_path):
+    # what a chunked batch's join does: its writer publishes under "skip" itself
+    path = tmp_path / "clip.mp4"
+    target = parse_target(str(path))
+    spec = OutputSpec(path=str(path), preset="ultrafast", existing="skip")
+    with pytest.raises(KeyboardInterrupt):
+        with open_writer(target, fps=25, width=W, height=H, alpha=False, spec=spec, count=5) as writer:
+            for i in range(2):
+                writer.write(i, _frame(i))
+            raise KeyboardInterrupt
+    assert video_frames(str(path)) == (2, 5) and writer.published == 2
+    for run in range(2):
+        with open_writer(target, fps=25, width=W, height=H, alpha=False, spec=spec, count=5) as writer:
+            for i in range(5):
+                writer.write(i, _frame(i + run))
+        if run == 0:
+            assert (writer.published, writer.kept) == (5, 0)  # the incomplete one was replaced
+            whole = path.read_bytes()
+    assert (writer.published, writer.kept) == (0, 5)  # the complete one was kept
+    assert path.read_bytes() == whole and video_frames(str(path)) == (5, 5)
+    assert os.listdir(tmp_path) == ["clip.mp4"]
+
+
 def test_a_file_that_is_not_a_video_holds_no_frames(tmp_path):
     (tmp_path / "clip.mp4").write_bytes(b"\x00" * 100)
     assert video_frames(str(tmp_path / "clip.mp4")) == (0, None)

@@ -105,7 +105,9 @@ def test_a_hanging_encoder_is_stopped_after_its_time(strip, tmp_path):
     code, err, seconds = _finish(process, 60)
     assert code == 1, err
     # tiny frames: the time allowed is the base and a few milliseconds
-    assert "ffmpeg did not finish clip.mp4 within 5 s of its last frame, so it was stopped" in err
+    assert (
+        f"ffmpeg did not finish clip.mp4 within {HANG_BASE_SECONDS:.0f} s of its last frame, so it was stopped" in err
+    )
     assert HANG_BASE_SECONDS <= seconds < HANG_BASE_SECONDS + 20
     assert _outputs(tmp_path) == []
     pids = [int(pid) for pid in Path(f"{stub}.pids").read_text().split()]
