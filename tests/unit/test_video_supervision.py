@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from skinrender.output.video import HANG_BASE_SECONDS, INTERRUPT_GRACE_SECONDS
+from skinrender.output.video import HANG_BASE_SECONDS, HANG_SECONDS_PER_MIB, INTERRUPT_GRACE_SECONDS
 from tests.fixtures import builders
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -99,16 +99,25 @@ def test_an_encoder_that_exits_0_without_writing_publishes_nothing(strip, tmp_pa
     assert _outputs(tmp_path) == []  # neither the video nor a temporary
 
 
-def test_a_hanging_encoder_is_stopped_after_its_time(strip, tmp_path):
+@pytest.mark.parametrize(
+    ("size", "said"),
+    [
+        # tiny frames fit in the pipe: ffmpeg is waited for once its input closes
+        ("8x6", "ffmpeg did not finish clip.mp4 within {:.0f} s of its last frame, so it was stopped"),
+        # 256 KiB frames fill the pipe: the first one is never taken
+        ("256x256", "ffmpeg stopped taking frames for clip.mp4: frame 0 was not accepted within {:.0f} s"),
+    ],
+    ids=["at-the-end", "mid-frame"],
+)
+def test_a_hanging_encoder_is_stopped_after_its_time(strip, tmp_path, size, said):
     stub = _stub(tmp_path, "hangs")
-    process = _start([strip, *SMALL, "--size", "8x6", "--frames", "4", "--out", "clip.mp4"], tmp_path, stub)
+    process = _start([strip, *SMALL, "--size", size, "--frames", "4", "--out", "clip.mp4"], tmp_path, stub)
     code, err, seconds = _finish(process, 60)
     assert code == 1, err
-    # tiny frames: the time allowed is the base and a few milliseconds
-    assert (
-        f"ffmpeg did not finish clip.mp4 within {HANG_BASE_SECONDS:.0f} s of its last frame, so it was stopped" in err
-    )
-    assert HANG_BASE_SECONDS <= seconds < HANG_BASE_SECONDS + 20
+    width, height = map(int, size.split("x"))
+    allowed = HANG_BASE_SECONDS + HANG_SECONDS_PER_MIB * width * height * 4 * (4 if size == "8x6" else 1) / 1024**2
+    assert said.format(allowed) in err
+    assert allowed <= seconds < allowed + 20
     assert _outputs(tmp_path) == []
     pids = [int(pid) for pid in Path(f"{stub}.pids").read_text().split()]
     assert not [pid for pid in pids if _alive(pid)]  # the stub and its child were killed
