@@ -7,8 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from anim_assets import axis_angle, channel, make_clip, make_nodes
+from fixtures import builders
 
 from skinrender.anim.sample import clip_time, sample_clip
+from skinrender.asset import Channel
+from skinrender.gltf import load_asset
 from skinrender.maths import quat
 
 
@@ -197,3 +200,87 @@ def test_xbot_clips_sample_to_finite_unit_poses_that_loop():
         np.testing.assert_allclose(np.linalg.norm(pose.rotation, axis=-1), 1.0, atol=1e-6)
         np.testing.assert_array_equal(pose.rotation[2], pose.rotation[0])  # the seam samples like t=0
         np.testing.assert_array_equal(pose.rotation[3], pose.rotation[0])
+
+
+# ---- channels that share a sampler ---------------------------------------------------------------
+
+
+def _count_sampled(monkeypatch) -> list[int]:
+    """Record how many distinct samplers each interpolation pass evaluates."""
+    from skinrender.anim import sample
+
+    counts: list[int] = []
+    real = sample._interpolate
+
+    def counting(group, *args):
+        counts.append(len(group))
+        return real(group, *args)
+
+    monkeypatch.setattr(sample, "_interpolate", counting)
+    return counts
+
+
+def test_channels_sharing_a_sampler_are_sampled_once_and_pose_like_unshared_ones(monkeypatch):
+    #   0   1   2   3     four roots turned by one shared rotation sampler,
+    #   4   5             two moved by one shared translation sampler, node 4 also by its own scale
+    nodes = make_nodes([-1] * 6)
+    times = np.array([0.0, 0.5, 2.0])
+    turn = np.stack([axis_angle([0, 1, 0], a) for a in (0.0, 90.0, 170.0)])
+    shared_rotation = channel(0, "rotation", times, turn)
+    shared_move = channel(4, "translation", times, tx([0.0, 2.0, -1.0]), "STEP")
+    channels = [
+        shared_rotation,
+        *(Channel(n, "rotation", "LINEAR", shared_rotation.times, shared_rotation.values) for n in (1, 2, 3)),
+        shared_move,
+        Channel(5, "translation", "STEP", shared_move.times, shared_move.values),
+        channel(4, "scale", [0.0, 1.0], [[1, 1, 1], [3, 3, 3]]),
+    ]
+    at = np.array([-1.0, 0.0, 0.25, 0.5, 1.25, 2.0, 5.0])
+    counts = _count_sampled(monkeypatch)
+    pose = sample_clip(make_clip(channels), nodes, at)
+    assert sorted(counts) == [1, 1, 1]  # rotation, translation, scale: each sampler once
+
+    # The same clip with every channel holding its own copy of the keys: nothing shared.
+    unshared = [Channel(c.node, c.path, c.interpolation, c.times.copy(), c.values.copy()) for c in channels]
+    counts.clear()
+    expected = sample_clip(make_clip(unshared), nodes, at)
+    assert sorted(counts) == [1, 2, 4]
+    for field in ("translation", "rotation", "scale", "weights", "animated"):
+        np.testing.assert_array_equal(getattr(pose, field), getattr(expected, field), err_msg=field)
+    # And the values by hand: a quarter turn half way to the second key, held STEP moves.
+    np.testing.assert_allclose(pose.rotation[2, :4], [axis_angle([0, 1, 0], 45.0)] * 4, atol=1e-12)
+    np.testing.assert_array_equal(pose.translation[4, 4:], [[2.0, 0, 0]] * 2)
+
+
+def test_loaded_channels_of_one_sampler_or_of_the_same_accessors_share_their_keys(tmp_path, monkeypatch):
+    times = np.array([0.0, 1.0], np.float32)
+    moves = np.array([[0, 0, 0], [1, 2, 3]], np.float32)
+    blob = times.tobytes() + moves.tobytes()
+    doc = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [{}, {}, {}],
+        "buffers": [{"byteLength": len(blob)}],
+        "bufferViews": [{"buffer": 0, "byteLength": 8}, {"buffer": 0, "byteOffset": 8, "byteLength": 24}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0.0], "max": [1.0]},
+            {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC3"},
+        ],
+        "animations": [
+            {
+                # samplers 0 and 1 read the same accessors: one set of keys for all three channels
+                "samplers": [{"input": 0, "output": 1}, {"input": 0, "output": 1}],
+                "channels": [
+                    {"sampler": 0, "target": {"node": 0, "path": "translation"}},
+                    {"sampler": 0, "target": {"node": 1, "path": "translation"}},
+                    {"sampler": 1, "target": {"node": 2, "path": "translation"}},
+                ],
+            }
+        ],
+    }
+    asset = load_asset(builders.save_dict(doc, blob, tmp_path, "shared", "glb"))
+    counts = _count_sampled(monkeypatch)
+    pose = sample_clip(asset.clips[0], asset.nodes, np.array([0.5]))
+    assert counts == [1]
+    np.testing.assert_allclose(pose.translation[0], [[0.5, 1.0, 1.5]] * 3)

@@ -8,12 +8,13 @@ keep their rest TRS and morph weights.
 
 Channels are grouped by (path, interpolation, component count); ``np.searchsorted`` finds every
 frame's key (once per group when its channels share key times, as exported clips usually do),
-and the interpolation of a whole group is one set of array operations.
+and the interpolation of a whole group is one set of array operations. Channels that share a
+sampler (the loader gives them the very same ``times`` and ``values`` arrays) are checked and
+interpolated once, and the result is copied to each of their nodes: 200 channels of one
+2,000,000-key sampler cost one channel's work, not 200.
 """
 
 from __future__ import annotations
-
-from collections import defaultdict
 
 import numpy as np
 
@@ -61,26 +62,27 @@ def rest_pose(nodes: Nodes, frame_count: int) -> LocalPose:
     )
 
 
-def _check_channel(channel: Channel, nodes: Nodes, where: str) -> int:
-    """Return the channel's component count C after checking it against the node table."""
+def _channel_width(channel: Channel, nodes: Nodes, where: str) -> int:
+    """Return the channel's component count C after checking its node against the node table."""
     if not 0 <= channel.node < nodes.count:
         raise ValueError(f"{where}: node {channel.node} out of range (the asset has {nodes.count} nodes)")
+    return int(nodes.weight_count[channel.node]) if channel.path == "weights" else _WIDTH[channel.path]
+
+
+def _check_keys(channel: Channel, width: int, where: str) -> None:
+    """Check the channel's keys: strictly increasing (K,) times and values of the shape its
+    interpolation and width C need."""
     times, values = channel.times, channel.values
     if times.ndim != 1 or times.shape[0] == 0:
         raise ValueError(f"{where}: times must be a non-empty (K,) array, got shape {times.shape}")
     if times.shape[0] > 1 and not np.all(np.diff(times) > 0.0):
         raise ValueError(f"{where}: key times must be strictly increasing")
-    if channel.path == "weights":
-        width = int(nodes.weight_count[channel.node])
-    else:
-        width = _WIDTH[channel.path]
     cubic = channel.interpolation == "CUBICSPLINE"
     expected = (times.shape[0], 3, width) if cubic else (times.shape[0], width)
     if values.shape != expected:
         raise ValueError(
             f"{where}: {channel.interpolation} {channel.path} values must have shape {expected}, got {values.shape}"
         )
-    return width
 
 
 def _bracket(group: list[Channel], times: np.ndarray):
@@ -160,16 +162,29 @@ def sample_clip(clip: Clip, nodes: Nodes, local_times: np.ndarray) -> LocalPose:
         raise ValueError(f"local_times must have shape (F,), got {times.shape}")
     if not np.all(np.isfinite(times)):
         raise ValueError(f"clip {clip.name!r}: local_times contain NaN or infinity")
-    groups: dict[tuple[str, str, int], list[Channel]] = defaultdict(list)
+    # (path, interpolation, width) -> the group's distinct samplers (sampler -> its index, and one
+    # channel standing for each), and for every channel in clip order its node and sampler index.
+    groups: dict[tuple[str, str, int], tuple[dict[tuple[int, int], int], list[Channel], list[int], list[int]]] = {}
     for i, channel in enumerate(clip.channels):
-        width = _check_channel(channel, nodes, f"clip {clip.name!r} channel {i}")
-        groups[(channel.path, channel.interpolation, width)].append(channel)
+        where = f"clip {clip.name!r} channel {i}"
+        width = _channel_width(channel, nodes, where)
+        index, samplers, node, which = groups.setdefault(
+            (channel.path, channel.interpolation, width), ({}, [], [], [])
+        )
+        shared = (id(channel.times), id(channel.values))  # the very same arrays: the same sampler
+        if shared not in index:
+            _check_keys(channel, width, where)
+            index[shared] = len(samplers)
+            samplers.append(channel)
+        node.append(channel.node)
+        which.append(index[shared])
 
     pose = rest_pose(nodes, times.shape[0])
     targets = {"translation": pose.translation, "rotation": pose.rotation, "scale": pose.scale}
-    for (path, interpolation, width), group in groups.items():
-        values = _interpolate(group, times, path, interpolation)  # (F, G, C)
-        node = np.array([c.node for c in group])
+    for (path, interpolation, width), (_, samplers, node_list, which) in groups.items():
+        sampled = _interpolate(samplers, times, path, interpolation)  # (F, S, C)
+        values = sampled if len(samplers) == len(which) else sampled[:, which]  # (F, G, C)
+        node = np.array(node_list)
         if path in targets:
             targets[path][:, node] = values
             pose.animated[node] = True

@@ -26,8 +26,10 @@ def build_clips(
     clips = []
     for a, anim in enumerate(root.get("animations", [])):
         channels = []
-        # Channels that share a sampler share its decoded keys: key -> (times, values) or None (bad).
-        samplers: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray] | None] = {}
+        # Channels that share a sampler (or samplers that share their input and output accessors
+        # and interpolation) share its decoded keys, the very same arrays, so that sampling
+        # evaluates them once for all those channels (anim.sample): key -> (times, values) or None (bad).
+        samplers: dict[tuple[int, int, str, bool], tuple[np.ndarray, np.ndarray] | None] = {}
         for c, channel in enumerate(anim["channels"]):  # loop over channels, not keys
             built = _channel(root, reader, anim, a, c, channel, sorted_index, issues, warnings, samplers)
             if built is not None:
@@ -39,13 +41,12 @@ def build_clips(
 
 def _channel(root, reader, anim, a, c, channel, sorted_index, issues, warnings, samplers) -> Channel | None:
     s = channel["sampler"]
-    interpolation = anim["samplers"][s].get("interpolation", "LINEAR")
+    sampler = anim["samplers"][s]
+    interpolation = sampler.get("interpolation", "LINEAR")
     path = channel["target"]["path"]
-    key = (s, path == "rotation")
+    key = (sampler["input"], sampler["output"], interpolation, path == "rotation")  # rotations are normalised
     if key not in samplers:
-        samplers[key] = _sampler_keys(
-            reader, anim["samplers"][s], f"animations[{a}].samplers[{s}]", path, issues, warnings
-        )
+        samplers[key] = _sampler_keys(reader, sampler, f"animations[{a}].samplers[{s}]", path, issues, warnings)
     if samplers[key] is None:
         return None
     times, values = samplers[key]
