@@ -16,7 +16,11 @@ from dataclasses import dataclass
 
 from skinrender.errors import OptionError, ResourceLimitError
 
-__all__ = ["POSE_BYTES_PER_NODE_FRAME", "Limits", "check_limit", "chunk_frames"]
+__all__ = ["MAX_LIMIT", "POSE_BYTES_PER_NODE_FRAME", "Limits", "check_limit", "chunk_frames"]
+
+# The largest value of any limit: far above any machine's memory, and small enough that a limit
+# times a small factor stays a numpy int64.
+MAX_LIMIT = 2**62
 
 # float64 bytes the pose of one node at one frame occupies at the peak of posing: the local and
 # world (4, 4) matrices (128 bytes each), TRS and blend temporaries (~10 x 8 x 4), the (4, 4) float32
@@ -72,8 +76,10 @@ class Limits:
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise OptionError(f"--limit {name}={value!r}: must be a positive whole number")
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_LIMIT:
+                raise OptionError(
+                    f"--limit {name}={value!r}: must be a positive whole number, at most 2**{MAX_LIMIT.bit_length() - 1}"
+                )
 
 
 def check_limit(limits: Limits, name: str, value: int, path: str, where: str, what: str) -> None:

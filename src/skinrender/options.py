@@ -22,7 +22,7 @@ from typing import Any, Literal, get_args
 
 from skinrender.colour import parse_colour
 from skinrender.errors import OptionError
-from skinrender.limits import Limits
+from skinrender.limits import MAX_LIMIT, Limits
 
 __all__ = ["GROUPS", "OPTIONS", "Option", "canonical", "merge_options", "option", "parse_options", "rows", "spans_text"]
 
@@ -155,7 +155,13 @@ def integer(lo: int, hi: int) -> Callable[[Any], int]:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ValueError("expected a whole number")
         if not lo <= value <= hi:
-            raise ValueError(f"must be {_range_text(lo, hi, False, False)}")
+            # A float's range text would call a bound of 2**62 "no upper bound": name it.
+            above = f"2**{hi.bit_length() - 1}" if hi & (hi - 1) == 0 else f"{hi:,}"
+            raise ValueError(
+                f"must be at least {lo} and at most {above}"
+                if hi >= 2**53
+                else f"must be {_range_text(lo, hi, False, False)}"
+            )
         return value
 
     return parse
@@ -306,7 +312,7 @@ def limits(value: Any) -> Limits:
             close = difflib.get_close_matches(str(name), names, n=1)
             hint = f" (did you mean {close[0]}?)" if close else ""
             raise ValueError(f"unknown limit {name!r}{hint}; limits are {', '.join(names)}")
-        chosen[name] = integer(0, 2**62)(raw)
+        chosen[name] = integer(1, MAX_LIMIT)(raw)
     return Limits(**chosen)
 
 

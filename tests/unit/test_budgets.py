@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import struct
 import zlib
 
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 from fixtures import builders
+from skinrender import options
 from skinrender.errors import GltfLoadError, OptionError, ResourceLimitError
 from skinrender.gltf import Limits, load_asset
 from skinrender.limits import POSE_BYTES_PER_NODE_FRAME, chunk_frames
@@ -169,6 +171,16 @@ def test_limits_must_be_positive_whole_numbers():
         Limits(max_frames=0)
     with pytest.raises(OptionError, match="max_nodes=1.5"):
         Limits(max_nodes=1.5)
+
+
+def test_a_limit_states_its_real_range_at_both_ends():
+    assert Limits(max_nodes=2**62).max_nodes == 2**62
+    with pytest.raises(OptionError, match=r"--limit max_nodes=4611686018427387905: .* at most 2\*\*62"):
+        Limits(max_nodes=2**62 + 1)
+    assert options.limits(["max_nodes=4611686018427387904"]).max_nodes == 2**62
+    for raw, reason in [(str(2**62 + 1), "at least 1 and at most 2**62"), ("0", "at least 1"), ("abc", "whole number")]:
+        with pytest.raises(ValueError, match=re.escape(reason)):
+            options.limits([f"max_nodes={raw}"])
 
 
 def test_budget_json_is_tiny():
