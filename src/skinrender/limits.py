@@ -12,11 +12,12 @@ nodes x frames that are posed at once.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from skinrender.errors import OptionError, ResourceLimitError
 
-__all__ = ["MAX_LIMIT", "POSE_BYTES_PER_NODE_FRAME", "Limits", "check_limit", "chunk_frames"]
+__all__ = ["MAX_LIMIT", "POSE_BYTES_PER_NODE_FRAME", "Limits", "check_budget", "check_limit", "chunk_frames"]
 
 # The largest value of any limit: far above any machine's memory, and small enough that a limit
 # times a small factor stays a numpy int64.
@@ -56,6 +57,10 @@ class Limits:
         animated PNG together)
     max_frame_samples : width x height x MSAA samples of the render target (8192 x 8192 at 4
         samples: about 3 GB of colour, depth and readback buffers)
+    max_decoded_bytes : bytes the compressed data of the file decodes to, checked from the JSON
+        before anything is decoded: every EXT_meshopt_compression view (its declared byteLength,
+        zero padding included) and every accessor a KHR_draco_mesh_compression primitive fills
+        (count x components x 4). A few kB of JSON can declare gigabytes of them.
     """
 
     max_file_bytes: int = 2 * 1024**3
@@ -73,6 +78,7 @@ class Limits:
     max_pose_bytes: int = 256 * 1024**2
     max_diff_pixels: int = 16_384 * 16_384
     max_frame_samples: int = 8192 * 8192 * 4
+    max_decoded_bytes: int = 4 * 1024**3
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
@@ -100,6 +106,28 @@ def check_limit(limits: Limits, name: str, value: int, path: str, where: str, wh
             f"{path}: {where}: {value:,} {what} is more than the limit {name}={limit:,}; "
             f"if the file is trusted, raise it with --limit {name}=N (Python: Limits({name}=N))"
         )
+
+
+def check_budget(limits: Limits, name: str, items: Iterable[tuple[str, int]], path: str, what: str) -> None:
+    """Raise ResourceLimitError at the first of ``items`` that takes their running sum past
+    ``getattr(limits, name)``, naming that item: the sum of a file's parts, bounded as a whole.
+
+    Parameters
+    ----------
+    limits : the limits of this load
+    name : the Limits field, e.g. ``"max_decoded_bytes"``
+    items : (JSON path, amount) of each part, in file order
+    path : the file, for the message
+    what : noun for the amounts, e.g. ``"decoded bytes"``
+    """
+    limit, total = getattr(limits, name), 0
+    for where, value in items:
+        total += value
+        if total > limit:
+            raise ResourceLimitError(
+                f"{path}: {where}: brings the file's {what} to {total:,}, more than the limit {name}={limit:,}; "
+                f"if the file is trusted, raise it with --limit {name}=N (Python: Limits({name}=N))"
+            )
 
 
 def chunk_frames(node_count: int, budget: int, *, most: int = 64) -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import re
+import tracemalloc
 from importlib import resources
 from pathlib import Path
 
@@ -19,7 +20,7 @@ import pytest
 
 from fixtures import builders
 from skinrender.anim.skin import morph
-from skinrender.errors import GltfValidationError
+from skinrender.errors import GltfValidationError, ResourceLimitError
 from skinrender.gltf import Limits, load_asset
 from skinrender.gltf.document import read_document
 
@@ -230,6 +231,43 @@ def test_a_huge_meshopt_count_is_refused_before_decoding(tmp_path):
     assert info.value.exit_code == 2
 
 
+def test_views_declaring_gigabytes_are_refused_before_any_is_decoded(tmp_path):
+    # 12 extra views of 10**9 bytes each (each under max_accessor_bytes), all decoding the same
+    # 47 compressed bytes and zero-padded to their byteLength: 12 GB asked for by a 7 kB file.
+    def edit(doc, blob):
+        first = doc["bufferViews"][0]
+        extra = 10**9
+        doc["bufferViews"] += [{**first, "byteOffset": 320 + k * extra, "byteLength": extra} for k in range(12)]
+        doc["buffers"][1]["byteLength"] = 320 + 12 * extra
+
+    path = save_edited(tmp_path, "strip_meshopt", edit)
+    assert path.stat().st_size < 8000  # a few kB
+    budget = Limits().max_decoded_bytes
+    crossing = 9 + next(k for k in range(12) if (k + 1) * 10**9 + 320 > budget)  # the view that crosses it
+    tracemalloc.start()
+    try:
+        with pytest.raises(
+            ResourceLimitError,
+            match=rf"bufferViews\[{crossing}\]\.extensions\.EXT_meshopt_compression: .* "
+            rf"more than the limit max_decoded_bytes={budget:,}",
+        ):
+            load_asset(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 32 * 1024**2
+
+
+def test_the_decoded_budget_counts_every_compressed_view_of_the_file():
+    views = doc_and_blob("strip_meshopt")[0]["bufferViews"]
+    total = sum(v["byteLength"] for v in views if "EXT_meshopt_compression" in v.get("extensions", {}))
+    assert total == 320  # the fallback buffer's size: every view decodes into it
+    load_asset(COMPRESSED / "strip_meshopt.glb", limits=Limits(max_decoded_bytes=total))
+    last = max(i for i, v in enumerate(views) if "extensions" in v)
+    with pytest.raises(ResourceLimitError, match=rf"bufferViews\[{last}\]\..* to {total:,}, more than the limit"):
+        load_asset(COMPRESSED / "strip_meshopt.glb", limits=Limits(max_decoded_bytes=total - 1))
+
+
 # --- Draco --------------------------------------------------------------------------------------
 
 
@@ -417,3 +455,18 @@ def test_corrupt_compressed_files_exit_2_naming_the_json_path(tmp_path, capsys):
         assert main(["info", str(save_edited(tmp_path, name, edit))]) == 2
         err = capsys.readouterr().err
         assert err.startswith("error: ") and where in err and "Traceback" not in err
+
+
+def test_draco_accessors_count_towards_the_decoded_budget():
+    doc, _ = doc_and_blob("strip_draco")
+    prim = doc["meshes"][0]["primitives"][0]
+    filled = [prim["indices"], *prim["attributes"].values()]
+    accessors = doc["accessors"]
+    sizes = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}
+    total = sum(accessors[i]["count"] * sizes[accessors[i]["type"]] * 4 for i in filled)
+    load_asset(COMPRESSED / "strip_draco.glb", limits=Limits(max_decoded_bytes=total))
+    with pytest.raises(
+        ResourceLimitError,
+        match=rf"accessors\[{filled[-1]}\]: brings .* to {total:,}, more than the limit max_decoded_bytes",
+    ):
+        load_asset(COMPRESSED / "strip_draco.glb", limits=Limits(max_decoded_bytes=total - 1))

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from anim_assets import axis_angle, channel, make_clip, make_nodes
-from fixtures import builders
 
+from fixtures import builders
 from skinrender.anim.sample import clip_time, sample_clip
 from skinrender.asset import Channel
 from skinrender.gltf import load_asset

@@ -21,7 +21,7 @@ from skinrender.gltf.accessors import COMPONENT_DTYPES, TYPE_SIZES
 from skinrender.gltf.schema import Int, Issues, Map, Obj, Ref
 from skinrender.limits import Limits, check_limit
 
-__all__ = ["EXTENSION", "decode_draco", "draco_issues"]
+__all__ = ["EXTENSION", "decode_draco", "draco_decoded_sizes", "draco_issues"]
 
 EXTENSION = "KHR_draco_mesh_compression"
 PRIMITIVE = Obj({"bufferView": Ref("bufferViews"), "attributes": Map(Int(0))}, ("bufferView", "attributes"))
@@ -58,6 +58,24 @@ def draco_issues(root: dict) -> Issues:
     return issues
 
 
+def _targets(prim: dict, ext: dict) -> dict[int, int | None]:
+    """Accessor index -> Draco attribute unique id (None: the indices) of the accessors a primitive fills."""
+    return {prim["indices"]: None} | {prim["attributes"][name]: uid for name, uid in ext["attributes"].items()}
+
+
+def _decoded_bytes(acc: dict) -> int:
+    return acc["count"] * TYPE_SIZES[acc["type"]] * 4  # as decoded: at most 4 bytes a component
+
+
+def draco_decoded_sizes(root: dict) -> list[tuple[str, int]]:
+    """(JSON path, bytes) of every accessor a Draco primitive fills, each once, in file order."""
+    seen: dict[int, int] = {}
+    for _, prim, ext in _draco_primitives(root):
+        for index in _targets(prim, ext):
+            seen.setdefault(index, _decoded_bytes(root["accessors"][index]))
+    return [(f"accessors[{index}]", size) for index, size in seen.items()]
+
+
 def decode_draco(root: dict, buffers: list[bytes], path: str, limits: Limits, issues: Issues) -> dict[int, np.ndarray]:
     """Decode every Draco primitive; return accessor index -> (count, components) array in the accessor's dtype.
 
@@ -69,23 +87,16 @@ def decode_draco(root: dict, buffers: list[bytes], path: str, limits: Limits, is
     root : the validated glTF object (``draco_issues`` found nothing)
     buffers : the bytes of each buffer
     path : the file, for messages
-    limits : max_accessor_bytes bounds each accessor filled
+    limits : max_accessor_bytes bounds each accessor filled (``max_decoded_bytes``, their sum, is
+        checked with the JSON's other budgets)
     """
+    for where, size in draco_decoded_sizes(root):  # every accessor before any primitive is decoded
+        check_limit(limits, "max_accessor_bytes", size, path, where, "decoded bytes")
     streams = []
     for where, prim, ext in _draco_primitives(root):
         view = root["bufferViews"][ext["bufferView"]]
         start = view.get("byteOffset", 0)
-        targets = {prim["indices"]: None} | {prim["attributes"][name]: uid for name, uid in ext["attributes"].items()}
-        for index in targets:
-            acc = root["accessors"][index]
-            check_limit(
-                limits,
-                "max_accessor_bytes",
-                acc["count"] * TYPE_SIZES[acc["type"]] * 4,
-                path,
-                f"accessors[{index}]",
-                "decoded bytes",
-            )
+        targets = _targets(prim, ext)
         streams.append(
             (where, ext, targets, bytes(memoryview(buffers[view["buffer"]])[start : start + view["byteLength"]]))
         )

@@ -5,6 +5,11 @@ which checks every length against the data and undoes the OCTAHEDRAL, QUATERNION
 filters. Each decoded view becomes a buffer of its own and the view is pointed at it, so the accessor
 reader, sparse accessors and images read it like any other view. Fallback buffers (the uncompressed
 copy an older client would read) are never loaded.
+
+What decoding allocates is the view's declared ``byteLength`` (``count x byteStride`` must fit in it;
+a longer view is zero-padded), so that is what the budgets bound, before any view is decoded: each
+view by ``max_accessor_bytes``, all of a file's by ``max_decoded_bytes`` (:func:`meshopt_decoded_sizes`,
+checked with the other budgets in ``validate.check_limits``).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from skinrender.errors import GltfValidationError
 from skinrender.gltf.schema import Int, Issues, Obj, Ref, Str
 from skinrender.limits import Limits, check_limit
 
-__all__ = ["EXTENSION", "decode_meshopt_views", "is_fallback_buffer", "meshopt_issues"]
+__all__ = ["EXTENSION", "decode_meshopt_views", "is_fallback_buffer", "meshopt_decoded_sizes", "meshopt_issues"]
 
 EXTENSION = "EXT_meshopt_compression"
 VIEW = Obj(
@@ -100,6 +105,15 @@ def meshopt_issues(root: dict) -> Issues:
     return issues
 
 
+def meshopt_decoded_sizes(root: dict) -> list[tuple[str, int]]:
+    """(JSON path, bytes) of every compressed view, in file order: the byteLength decoding fills."""
+    return [
+        (f"bufferViews[{i}].extensions.{EXTENSION}", view["byteLength"])
+        for i, view in enumerate(root.get("bufferViews", []))
+        if _ext(view) is not None
+    ]
+
+
 def decode_meshopt_views(root: dict, buffers: list[bytes], path: str, limits: Limits) -> tuple[dict, list[bytes]]:
     """Return (root, buffers) with every compressed view decoded into a buffer appended at the end.
 
@@ -111,11 +125,15 @@ def decode_meshopt_views(root: dict, buffers: list[bytes], path: str, limits: Li
     root : the validated glTF object (``meshopt_issues`` found nothing)
     buffers : the bytes of each buffer (fallback buffers empty)
     path : the file, for messages
-    limits : max_accessor_bytes bounds each decoded view
+    limits : max_accessor_bytes bounds each decoded view (``max_decoded_bytes``, their sum, is
+        checked with the JSON's other budgets)
     """
     views = root.get("bufferViews", [])
-    if not any(_ext(v) is not None for v in views):
+    sizes = meshopt_decoded_sizes(root)
+    if not sizes:
         return root, buffers
+    for where, size in sizes:  # every view before any is decoded
+        check_limit(limits, "max_accessor_bytes", size, path, where, "decoded bytes")
     root = {**root, "bufferViews": list(views), "buffers": list(root.get("buffers", []))}
     buffers = list(buffers)
     issues: Issues = []
@@ -125,7 +143,6 @@ def decode_meshopt_views(root: dict, buffers: list[bytes], path: str, limits: Li
             continue
         where = f"bufferViews[{i}].extensions.{EXTENSION}"
         count, stride, mode = ext["count"], ext["byteStride"], ext["mode"]
-        check_limit(limits, "max_accessor_bytes", view["byteLength"], path, where, "decoded bytes")
         start = ext.get("byteOffset", 0)
         data = np.frombuffer(buffers[ext["buffer"]], np.uint8, count=ext["byteLength"], offset=start)
         try:

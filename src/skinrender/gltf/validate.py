@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from skinrender.errors import UnsupportedFeatureError
 from skinrender.gltf.accessors import TYPE_SIZES, accessor_issues, buffer_view_issues
-from skinrender.gltf.decode_draco import draco_issues
-from skinrender.gltf.decode_meshopt import meshopt_issues
+from skinrender.gltf.decode_draco import draco_decoded_sizes, draco_issues
+from skinrender.gltf.decode_meshopt import meshopt_decoded_sizes, meshopt_issues
 from skinrender.gltf.schema import Issues, check_schema
 from skinrender.gltf.texture_sources import BASISU, texture_source_issues
-from skinrender.limits import Limits, check_limit
+from skinrender.limits import Limits, check_budget, check_limit
 
 __all__ = ["SUPPORTED_EXTENSIONS", "check_extensions", "check_limits", "morph_target_count", "node_parents", "validate"]
 
@@ -332,3 +332,5 @@ def _check_budgets(root: dict, path: str, limits: Limits) -> None:
     inputs = {sampler["input"] for anim in root.get("animations", []) for sampler in anim["samplers"]}
     keys = sum(_accessor(root, i)["count"] for i in inputs)
     check_limit(limits, "max_animation_keys", keys, path, "animations", "animation keys in all")
+    decoded = meshopt_decoded_sizes(root) + draco_decoded_sizes(root)
+    check_budget(limits, "max_decoded_bytes", decoded, path, "bytes decoded from compressed data")
