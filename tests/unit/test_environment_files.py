@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import re
+import struct
+import subprocess
+import sys
+import tracemalloc
+
 import numpy as np
 import OpenEXR
 import pytest
 
 from skinrender.errors import EnvironmentFileError, InputError, OptionError
+from skinrender.renderer import environment
 from skinrender.renderer.environment import read_environment
 from skinrender.renderer.lighting import Lighting
 
@@ -144,7 +152,7 @@ def test_bad_exr_files_and_unknown_formats_are_clear_input_errors(tmp_path):
         EnvironmentFileError, match=r"unknown environment format '\.png'; use an equirectangular \.hdr or \.exr"
     ):
         read_environment(tmp_path / "photo.png")
-    with pytest.raises(EnvironmentFileError, match=r"not a file"):
+    with pytest.raises(EnvironmentFileError, match=r"is a folder, not a regular file"):
         read_environment(tmp_path)
 
 
@@ -167,3 +175,83 @@ def test_negative_exr_values_are_clipped_to_black(tmp_path):
 def test_bad_lighting_settings_are_the_option_rows_errors(fields, message):
     with pytest.raises(OptionError, match=message):
         Lighting(**fields)
+
+
+# --- hostile files: sizes from the header, special files, values too large --------------------------
+
+
+def peak_bytes(read) -> int:
+    """The most memory Python and numpy held while ``read()`` ran (it must raise)."""
+    tracemalloc.start()
+    try:
+        with pytest.raises(EnvironmentFileError) as raised:
+            read()
+        return tracemalloc.get_traced_memory()[1], str(raised.value)
+    finally:
+        tracemalloc.stop()
+
+
+def test_an_rgbe_header_declaring_a_huge_map_is_refused_before_the_pixels_are_read(tmp_path):
+    path = tmp_path / "huge.hdr"
+    path.write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 50000 +X 100000\n")
+    os.truncate(path, 2**31)  # 2 GB of (sparse) pixel data after the header
+    peak, message = peak_bytes(lambda: read_environment(path))
+    assert "100000x50000 is more than the 16384x8192 pixels of the largest environment read" in message
+    assert peak < 16 * 1024**2
+
+
+def test_an_exr_header_declaring_a_huge_data_window_is_refused_before_decoding(tmp_path):
+    small = tmp_path / "small.exr"
+    write_exr(small, np.ones((2, 4, 3), np.float32))
+    data = bytearray(small.read_bytes())
+    key = b"dataWindow\x00box2i\x00" + struct.pack("<i", 16)
+    at = data.index(key) + len(key)
+    data[at : at + 16] = struct.pack("<4i", 0, 0, 99_999, 49_999)  # xmin, ymin, xmax, ymax
+    (tmp_path / "huge.exr").write_bytes(bytes(data))
+    peak, message = peak_bytes(lambda: read_environment(tmp_path / "huge.exr"))
+    assert "100000x50000 is more than the 16384x8192 pixels" in message
+    assert peak < 16 * 1024**2
+
+
+def test_exr_parts_and_channels_beyond_rgb_count_towards_the_decoded_size(tmp_path, monkeypatch):
+    channels = {"RGB": np.ones((4, 8, 3), np.float32)} | {f"AOV{i}": np.ones((4, 8), np.float32) for i in range(10)}
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, channels).write(str(tmp_path / "aovs.exr"))
+    decoded = 4 * 8 * 13 * 4  # 13 channels of 4-byte samples
+    monkeypatch.setattr(environment, "MAX_EXR_BYTES", decoded)
+    assert read_environment(tmp_path / "aovs.exr").shape == (4, 8, 3)
+    monkeypatch.setattr(environment, "MAX_EXR_BYTES", decoded - 1)
+    with pytest.raises(
+        EnvironmentFileError, match=rf"1 part\(s\) and 13 channel\(s\) would decode to {decoded:,} bytes"
+    ):
+        read_environment(tmp_path / "aovs.exr")
+
+
+def test_radiance_too_large_to_filter_is_refused(tmp_path):
+    rgb = np.ones((4, 8, 3), np.float32)
+    rgb[1, 2] = 3e38  # finite in float32, but sums and scaling of it overflow
+    write_exr(tmp_path / "sun.exr", rgb)
+    with pytest.raises(EnvironmentFileError, match=r"sun\.exr: holds values up to 3e\+38, too large to filter"):
+        read_environment(tmp_path / "sun.exr")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device", "link-to-device"])
+def test_a_special_file_as_environment_exits_2_without_blocking(tmp_path, kind):
+    path = tmp_path / "env.hdr"
+    if kind == "fifo":
+        os.mkfifo(path)  # open() would wait for a writer for ever
+    elif kind == "device":
+        path = "/dev/zero"  # endless
+    else:
+        path.symlink_to("/dev/zero")
+    what = "a FIFO (named pipe)" if kind == "fifo" else "a character device"
+    with pytest.raises(EnvironmentFileError, match=rf"^{path}: is {re.escape(what)}, not a regular file"):
+        read_environment(path)
+    args = ["render", "--environment", str(path), "--frames", "1", "--size", "16x16", "--out", str(tmp_path / "f/")]
+    result = subprocess.run(
+        [sys.executable, "-m", "skinrender", *args], capture_output=True, text=True, timeout=120, cwd=tmp_path
+    )
+    assert result.returncode == 2, result.stderr
+    # The run names the file it read: a link's target (the environment's cache key is its real path).
+    assert f"error: {os.path.realpath(path)}: is {what}, not a regular file" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "f").exists()

@@ -223,3 +223,21 @@ def test_the_studio_is_prefiltered_once_per_process_and_is_neutral_and_lit_from_
     sh = prefilter.prefiltered_environment(("studio",)).sh
     up, down = sh_irradiance(sh, np.array([[0, 1.0, 0], [0, -1.0, 0]]))[:, 0]
     assert up > 4 * down
+
+
+def test_radiance_too_large_to_filter_is_a_clear_error_and_the_largest_allowed_filters_to_finite_light(tmp_path):
+    import OpenEXR
+
+    from skinrender.errors import EnvironmentFileError
+    from skinrender.renderer.environment import MAX_RADIANCE
+
+    rgb = np.full((256, 512, 3), 0.5, np.float32)
+    rgb[100:110, 200:220] = 3e38  # finite float32 texels whose sums overflow (warnings are errors here)
+    path = tmp_path / "hot.exr"
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, {"RGB": rgb}).write(str(path))
+    with pytest.raises(EnvironmentFileError, match=r"hot\.exr: holds values up to 3e\+38, too large to filter"):
+        prefilter.prefiltered_environment(environment_key(path))
+    rgb[100:110, 200:220] = MAX_RADIANCE
+    light = prefilter.prefilter(rgb)
+    assert all(np.isfinite(level).all() for level in light.specular) and np.isfinite(light.sh).all()
+    assert light.specular[0].max() > 1e18  # the bright patch survives: not a black environment

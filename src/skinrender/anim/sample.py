@@ -168,7 +168,7 @@ def sample_clip(clip: Clip, nodes: Nodes, local_times: np.ndarray) -> LocalPose:
     for i, channel in enumerate(clip.channels):
         where = f"clip {clip.name!r} channel {i}"
         width = _channel_width(channel, nodes, where)
-        index, samplers, node, which = groups.setdefault(
+        index, samplers, node_list, which = groups.setdefault(
             (channel.path, channel.interpolation, width), ({}, [], [], [])
         )
         shared = (id(channel.times), id(channel.values))  # the very same arrays: the same sampler
@@ -176,7 +176,7 @@ def sample_clip(clip: Clip, nodes: Nodes, local_times: np.ndarray) -> LocalPose:
             _check_keys(channel, width, where)
             index[shared] = len(samplers)
             samplers.append(channel)
-        node.append(channel.node)
+        node_list.append(channel.node)
         which.append(index[shared])
 
     pose = rest_pose(nodes, times.shape[0])

@@ -9,14 +9,28 @@ along -x, three quarters along +x and both edges along +z (the default camera's 
 from __future__ import annotations
 
 import os
+from typing import BinaryIO
 
 import numpy as np
 
-from skinrender.errors import EnvironmentFileError
+from skinrender.errors import EnvironmentFileError, InputFileError
+from skinrender.inputs import descriptor_path, open_regular
 from skinrender.renderer.rgbe import read_rgbe
 
 STUDIO_SIZE = (256, 512)  # (H, W): prefiltering works at this size anyway (prefilter.BASE_WIDTH)
-MAX_SIDE = 16384  # columns of the largest environment file read (a 16k panorama, 3 GiB as float32)
+# The largest environment read, checked on the file's header before any pixel is decoded: the
+# pixels of a 16k panorama (16384 x 8192, 1.5 GiB as float32 RGB). A module constant, not a Limits
+# field: the environment is read once per process by file identity (prefilter.prefiltered_environment)
+# for the pipeline and the renderer alike, and the renderer has no job limits to pass.
+MAX_SIDE = 16384
+MAX_PIXELS = MAX_SIDE * (MAX_SIDE // 2)
+# Bytes an OpenEXR file may decode to, all its parts and channels at 4 bytes a sample: what the
+# largest map takes as RGBA float32, so extra channels or parts cannot multiply MAX_PIXELS.
+MAX_EXR_BYTES = MAX_PIXELS * 4 * 4
+# Radiance above this is refused: far above real light (an unclipped sun is about 1e5), and low
+# enough that the prefilter's sums and the shader's intensity and exposure scaling stay finite in
+# float32 (a texel of 3e38 would overflow to infinity there and light the model black).
+MAX_RADIANCE = 1e20
 
 
 def equirect_directions(height: int, width: int) -> np.ndarray:
@@ -112,51 +126,96 @@ def read_environment(path: str | os.PathLike[str]) -> np.ndarray:
     """An equirectangular environment file as (H, 2H, 3) float32 linear radiance.
 
     ``.hdr`` / ``.pic`` is read as Radiance RGBE, ``.exr`` with OpenEXR (channels R, G, B).
-    Negative values are clipped to 0.
+    Negative values are clipped to 0. The file is opened once (:func:`~skinrender.inputs.open_regular`:
+    a FIFO, a device or a folder is refused without blocking) and its size is checked on its header
+    before any pixel is decoded.
 
     Raises
     ------
     EnvironmentFileError
-        Missing or unreadable file, unknown extension, not a decodable image, not 2:1, not
-        finite, or larger than MAX_SIDE columns.
+        Missing, unreadable or not a regular file, unknown extension, not a decodable image, not 2:1,
+        more than MAX_PIXELS (from the header), not finite, or brighter than MAX_RADIANCE.
     """
     name = os.fspath(path)
-    if not os.path.isfile(name):
-        raise EnvironmentFileError(name, "environment file not found" if not os.path.exists(name) else "not a file")
+    try:
+        file = open_regular(name)
+    except InputFileError as exc:
+        missing = isinstance(exc.__cause__, FileNotFoundError)
+        raise EnvironmentFileError(name, "environment file not found" if missing else exc.reason) from exc
     extension = os.path.splitext(name)[1].lower()
-    if extension in (".hdr", ".pic"):
-        with open(name, "rb") as stream:
-            rgb = read_rgbe(stream, name, MAX_SIDE)
-    elif extension == ".exr":
-        rgb = _read_exr(name)
-    else:
-        raise EnvironmentFileError(
-            name, f"unknown environment format {extension or '(no extension)'!r}; use an equirectangular .hdr or .exr"
-        )
+    with file:
+        if extension in (".hdr", ".pic"):
+            rgb = read_rgbe(file, name, lambda width, height: _check_size(name, width, height))
+        elif extension == ".exr":
+            rgb = _read_exr(file, name)
+        else:
+            raise EnvironmentFileError(
+                name,
+                f"unknown environment format {extension or '(no extension)'!r}; use an equirectangular .hdr or .exr",
+            )
     height, width = rgb.shape[:2]
     if width != 2 * height:
         raise EnvironmentFileError(
             name, f"{width}x{height} is not an equirectangular panorama; it must be twice as wide as high (2:1)"
         )
-    if not np.isfinite(rgb).all():
+    low, peak = float(rgb.min()), float(rgb.max())  # NaN reaches both: no (H, W, 3) mask is needed
+    if not (np.isfinite(low) and np.isfinite(peak)):
         raise EnvironmentFileError(name, "holds NaN or infinite values; an environment must be finite radiance")
-    return np.maximum(rgb, 0.0).astype(np.float32, copy=False)
+    if peak > MAX_RADIANCE:
+        raise EnvironmentFileError(
+            name,
+            f"holds values up to {peak:.3g}, too large to filter (the most is {MAX_RADIANCE:g}); "
+            "an environment must be radiance in linear units",
+        )
+    return np.maximum(rgb, 0.0, out=rgb)  # rgb is this function's own float32 array
 
 
-def _read_exr(name: str) -> np.ndarray:
+def _check_size(name: str, width: int, height: int) -> None:
+    """Refuse the size a header declares when it is empty or more than MAX_PIXELS."""
+    if width < 1 or height < 1:
+        raise EnvironmentFileError(name, f"{width}x{height}: each side must be at least 1 pixel")
+    if width * height > MAX_PIXELS:
+        raise EnvironmentFileError(
+            name,
+            f"{width}x{height} is more than the {MAX_SIDE}x{MAX_SIDE // 2} pixels of the largest environment read; "
+            "use a smaller panorama (prefiltering works at 512x256 anyway)",
+        )
+
+
+def _read_exr(file: BinaryIO, name: str) -> np.ndarray:
     import OpenEXR
 
+    source = descriptor_path(file)  # the inode opened and checked, whatever the name points at now
     try:
-        with OpenEXR.File(name, separate_channels=True) as exr:
-            channels = {key: value.pixels for key, value in exr.channels().items()}
+        with OpenEXR.File(source, header_only=True) as exr:
+            sizes = [_part_size(part.header) for part in exr.parts]  # (width, height, channels)
     except Exception as exc:  # OpenEXR raises bare RuntimeError / ValueError with the reason
+        raise EnvironmentFileError(name, f"not a readable OpenEXR image ({exc})") from exc
+    if not sizes:
+        raise EnvironmentFileError(name, "not a readable OpenEXR image (it has no parts)")
+    _check_size(name, *sizes[0][:2])  # part 0 is the image read
+    decoded = sum(width * height * channels * 4 for width, height, channels in sizes)
+    if decoded > MAX_EXR_BYTES:
+        raise EnvironmentFileError(
+            name,
+            f"its {len(sizes)} part(s) and {sum(c for *_, c in sizes)} channel(s) would decode to {decoded:,} bytes, "
+            f"more than the {MAX_EXR_BYTES:,} of the largest environment read; keep only R, G and B",
+        )
+    try:
+        with OpenEXR.File(source, separate_channels=True) as exr:
+            channels = {key: value.pixels for key, value in exr.channels().items()}
+    except Exception as exc:
         raise EnvironmentFileError(name, f"not a readable OpenEXR image ({exc})") from exc
     missing = [c for c in "RGB" if c not in channels]
     if missing:
         raise EnvironmentFileError(
             name, f"EXR has no {', '.join(missing)} channel (channels: {', '.join(sorted(channels)) or 'none'})"
         )
-    height, width = channels["R"].shape[:2]
-    if max(height, width) > MAX_SIDE:
-        raise EnvironmentFileError(name, f"{width}x{height} is larger than {MAX_SIDE} pixels on a side")
     return np.stack([np.asarray(channels[c], dtype=np.float32) for c in "RGB"], axis=-1)
+
+
+def _part_size(header: dict) -> tuple[int, int, int]:
+    """(width, height, channel count) of one EXR part, from its header's data window."""
+    low, high = (np.asarray(corner, dtype=np.int64) for corner in header["dataWindow"])
+    width, height = (max(int(n), 0) for n in high - low + 1)
+    return width, height, len(header["channels"])

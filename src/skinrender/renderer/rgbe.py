@@ -10,6 +10,7 @@ each run is copied with one slice and the float conversion is one numpy pass ove
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import BinaryIO
 
 import numpy as np
@@ -17,11 +18,16 @@ import numpy as np
 from skinrender.errors import EnvironmentFileError
 
 _MAX_HEADER = 64 * 1024  # bytes of header text before the resolution line
+_MAX_RESOLUTION_LINE = 64  # "-Y 16384 +X 32768" and room to spare
 
 
-def read_rgbe(stream: BinaryIO, name: str, max_side: int) -> np.ndarray:
-    """(H, W, 3) float32 linear radiance of a Radiance file, row 0 at the top."""
-    data = stream.read()
+def read_rgbe(stream: BinaryIO, name: str, check_size: Callable[[int, int], None]) -> np.ndarray:
+    """(H, W, 3) float32 linear radiance of a Radiance file, row 0 at the top.
+
+    The header is read first and ``check_size(width, height)`` may refuse the size it declares
+    before anything else is read; then at most as many bytes as that many scanlines can take.
+    """
+    data = stream.read(_MAX_HEADER + _MAX_RESOLUTION_LINE)
     if not data.startswith((b"#?RADIANCE", b"#?RGBE")):
         raise EnvironmentFileError(name, f"not a Radiance HDR file (first bytes {data[:10]!r}; expected '#?RADIANCE')")
     end = data.find(b"\n\n", 0, _MAX_HEADER)
@@ -42,9 +48,13 @@ def read_rgbe(stream: BinaryIO, name: str, max_side: int) -> np.ndarray:
         height, width = int(resolution[1]), int(resolution[3])
     except ValueError:
         raise EnvironmentFileError(name, f"resolution line {b' '.join(resolution)!r} not understood") from None
-    if not (0 < height <= max_side and 0 < width <= max_side):
-        raise EnvironmentFileError(name, f"{width}x{height}: each side must be 1 to {max_side} pixels")
-    rgbe = _scanlines(np.frombuffer(data, dtype=np.uint8), line_end + 1, height, width, name)
+    check_size(width, height)
+    start = line_end + 1 if line_end >= 0 else len(data)
+    # The most the scanlines can take: flat 4 bytes a pixel, or RLE's 4-byte start and, per
+    # channel, a count byte for every 128 literals. Bytes past that are never read.
+    most = height * (4 * width + 4 * -(-width // 128) + 4)
+    data += stream.read(max(0, start + most - len(data)))
+    rgbe = _scanlines(np.frombuffer(data, dtype=np.uint8), start, height, width, name)
     if resolution[0] == b"+Y":
         rgbe = rgbe[::-1]  # rows stored bottom to top
     exponent = rgbe[..., 3:4].astype(np.int32)
