@@ -71,7 +71,11 @@ def prefiltered_environment(key: EnvironmentKey) -> PrefilteredEnvironment:
 
 
 def prefilter(radiance: np.ndarray) -> PrefilteredEnvironment:
-    """Prefilter an (H, 2H, 3) equirect radiance map (any size; downsampled to BASE_WIDTH first)."""
+    """Prefilter an (H, 2H, 3) equirect radiance map (any size; downsampled to BASE_WIDTH first).
+
+    The radiance must be finite and at most ``environment.MAX_RADIANCE``, as :func:`read_environment`
+    ensures: the float32 sums of larger values overflow.
+    """
     base = downsample_to(np.asarray(radiance, dtype=np.float32), BASE_WIDTH)
     chain = [base]  # float32 throughout: half the memory traffic of the lookups
     while chain[-1].shape[0] > 2:
