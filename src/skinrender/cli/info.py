@@ -135,13 +135,13 @@ def format_text(info: dict) -> str:
     if not anims:
         lines.append("  (none)")
     lines.append(f"skins ({len(info['skins'])}):")
-    lines += [f"  {s['index']:<3d} {s['name'] or '(unnamed)':<28s} {s['joints']} joints" for s in info["skins"]] or [
-        "  (none)"
-    ]
-    for s in info["skins"]:
+    for s in info["skins"]:  # each skin's joints under its own header
+        lines.append(f"  {s['index']:<3d} {s['name'] or '(unnamed)':<28s} {s['joints']} joints")
         lines += textwrap.wrap(
             ", ".join(s["joint_names"]), 100, initial_indent="      joints: ", subsequent_indent=" " * 14
         )
+    if not info["skins"]:
+        lines.append("  (none)")
     lines.append(f"materials ({len(info['materials'])}):")
     lines += [
         f"  {m['index']:<3d} {m['name'] or '(unnamed)':<28s} {m['alpha_mode'].lower()}"
