@@ -11,7 +11,7 @@ relative path there is relative to the current folder.
 
 A file (``.toml`` or ``.json``) has ``[[clip]]`` tables (the base layer), optional ``[[layer]]``
 tables, each with its own ``[[layer.clip]]`` tables, and an optional ``root_motion``. Entry keys:
-``anim`` and ``start`` (required), ``blend``, ``ease``, ``clock``, ``speed``, ``from``, ``to``,
+``anim`` (required), ``start`` (default 0, as in the shorthand), ``blend``, ``ease``, ``clock``, ``speed``, ``from``, ``to``,
 ``loop``, ``file`` (relative to the timeline file's folder), and in additive layers ``reference``.
 Layer keys: ``name``, ``mode``, ``weight``, ``mask``, ``exclude``, ``clip``.
 
@@ -61,8 +61,8 @@ MAX_FILE_BYTES = 4 * 1024**2
 REST_TOLERANCE_DEGREES = 10.0  # rest rotations of name-matched joints further apart than this draw a warning
 GRAMMAR = (
     'Timeline grammar: [FILE.glb:]NAME[@START[+BLEND]], ... in seconds, e.g. "hip-hop@0, rumba@3+0.5, flair@6+1";\n'
-    "  NAME is a clip name or #INDEX, START must not decrease, BLEND >= 0 (default 0: a cut).\n"
-    "  Files (.toml/.json): [[clip]] tables with keys anim, start, blend, ease (linear|smoothstep),\n"
+    "  NAME is a clip name or #INDEX, START (default 0) must not decrease, BLEND >= 0 (default 0: a cut).\n"
+    "  Files (.toml/.json): [[clip]] tables with keys anim, start (default 0), blend, ease (linear|smoothstep),\n"
     "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file;\n"
     "  [[layer]] tables with name, mode (override|additive), weight (0..1), mask, exclude (joint names)\n"
     "  and [[layer.clip]] entries (plus reference, additive only); root_motion = keep|in-place."
@@ -210,9 +210,12 @@ class _Resolver:
         return subtree_mask(self.asset.nodes, np.array(roots, dtype=np.int64))
 
 
-def _check_entries(labelled: list[tuple[str, TimelineEntry]], table: Sequence[Clip]) -> tuple[TimelineEntry, ...]:
+def _check_entries(
+    labelled: list[tuple[str, TimelineEntry]], table: Sequence[Clip], defaulted: Sequence[bool]
+) -> tuple[TimelineEntry, ...]:
+    """The entries, checked; ``defaulted[i]``: entry i gave no start (it starts at 0)."""
     previous = -np.inf
-    for label, entry in labelled:
+    for (label, entry), unstarted in zip(labelled, defaulted):
         for key in ("start", "blend", "speed", "clip_from"):
             if not np.isfinite(getattr(entry, key)):
                 raise _fail(label, f"{key.replace('clip_', '')} must be a finite number, got {getattr(entry, key)}")
@@ -237,11 +240,19 @@ def _check_entries(labelled: list[tuple[str, TimelineEntry]], table: Sequence[Cl
             )
         if entry.reference is not None and not 0.0 <= entry.reference <= clip.duration:
             raise _fail(label, f"reference = {entry.reference} is outside the clip (0 to {clip.duration:g} s)")
+        given = " (no start given: 0 by default)" if unstarted else ""
         if entry.start < previous:
             raise _fail(
                 label,
-                f"starts at {entry.start} s, before the previous entry ({previous} s); "
+                f"starts at {entry.start} s{given}, before the previous entry ({previous} s); "
                 "entries must be listed in order of start time",
+            )
+        if unstarted and entry.start == previous and entry.blend == 0.0:
+            # Without a blend it would replace the previous entry from 0 on: that one never plays.
+            raise _fail(
+                label,
+                f"starts at 0 s{given}, with the previous entry, which then never plays; "
+                "give each later entry its start (or a blend from the previous one)",
             )
         previous = entry.start
     return tuple(entry for _, entry in labelled)
@@ -256,7 +267,7 @@ def parse_timeline(spec: str, asset: Asset, *, limits: Limits | None = None, fol
         raise TimelineError(f"empty timeline\n{GRAMMAR}")
     names = {c.name for c in asset.clips}
     resolver = _Resolver(asset, limits)
-    labelled = []
+    labelled, defaulted = [], []
     for raw in spec.split(","):
         text = raw.strip()
         if not text:
@@ -267,7 +278,9 @@ def parse_timeline(spec: str, asset: Asset, *, limits: Limits | None = None, fol
             if at and text not in names and split_file_prefix(text, asset.clips)[0] is None:
                 raise _fail(text, f"{when!r} is not START or START+BLEND (seconds)")
             name, start, blend = text, 0.0, 0.0
+            defaulted.append(True)
         else:
+            defaulted.append(False)
             start, blend = float(match["start"]), float(match["blend"] or 0.0)
         name = name.strip()
         if not name:
@@ -275,7 +288,7 @@ def parse_timeline(spec: str, asset: Asset, *, limits: Limits | None = None, fol
         file, anim = split_file_prefix(name, asset.clips)
         clip = resolver.clip(anim, file, folder)
         labelled.append((text, TimelineEntry(clip=clip, start=start, blend=blend)))
-    entries = _check_entries(labelled, resolver.table)
+    entries = _check_entries(labelled, resolver.table, defaulted)
     return Timeline(entries, clips=tuple(resolver.table), warnings=tuple(resolver.warnings))
 
 
@@ -361,7 +374,7 @@ def _entries(
             raise _fail(label, f"'file' must be a path string, got {file!r}")
         entry = TimelineEntry(
             clip=resolver.clip(anim, file, folder),
-            start=_number(label, table, "start", None),
+            start=_number(label, table, "start", 0.0),
             blend=_number(label, table, "blend", 0.0),
             ease=table.get("ease", "linear"),
             clock=table.get("clock", "global"),
@@ -372,7 +385,7 @@ def _entries(
             reference=_optional_number(label, table, "reference"),
         )
         labelled.append((label, entry))
-    return _check_entries(labelled, resolver.table)
+    return _check_entries(labelled, resolver.table, ["start" not in t for t in tables])
 
 
 def _names(value: object, where: str) -> list:

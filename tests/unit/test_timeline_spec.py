@@ -130,11 +130,45 @@ def test_toml_and_json_files_give_the_same_timeline(tmp_path, named_clips):
     assert timeline_from_option("rumba", make_asset(NODE, named_clips, "m.glb")) == Timeline((TimelineEntry(1, 0.0),))
 
 
+def test_start_defaults_to_zero_in_files(tmp_path, named_clips):
+    """A one-clip file and a layer's only clip need no start (issue #23); the grammar says so."""
+    (tmp_path / "t.toml").write_text(
+        '[[clip]]\nanim = "rumba"\n[[layer]]\nmask = []\n[[layer.clip]]\nanim = "flair"\nblend = 0.5\n'
+    )
+    timeline = load_timeline_file(str(tmp_path / "t.toml"), make_asset(NODE, named_clips, "m.glb"))
+    assert timeline.entries == (TimelineEntry(1, 0.0),)
+    assert timeline.layers[0].entries == (TimelineEntry(2, 0.0, 0.5),)
+    # A later entry may leave start out too when it blends in from the first.
+    (tmp_path / "b.json").write_text(json.dumps({"clip": [{"anim": "rumba"}, {"anim": "flair", "blend": 2}]}))
+    assert load_timeline_file(str(tmp_path / "b.json"), make_asset(NODE, named_clips, "m.glb")).entries == (
+        TimelineEntry(1, 0.0),
+        TimelineEntry(2, 0.0, 2.0),
+    )
+
+
+def test_the_grammar_says_start_defaults_to_zero(named_clips):
+    with pytest.raises(TimelineError, match=r"START \(default 0\)(.|\n)*anim, start \(default 0\)"):
+        parse_timeline("rumba@x", make_asset(NODE, named_clips, "m.glb"))
+
+
+def test_shorthand_entries_without_start_must_not_hide_each_other(named_clips):
+    with pytest.raises(TimelineError, match=r"'flair'.*no start given.*the previous entry, which then never plays"):
+        parse_timeline("rumba, flair", make_asset(NODE, named_clips, "m.glb"))
+    assert parse_timeline("rumba, flair@1", make_asset(NODE, named_clips, "m.glb")).entries[1].start == 1.0
+
+
 @pytest.mark.parametrize(
     "clip_tables, message",
     [
         ([{"anim": "rumba", "start": 0, "fade": 1}], "unknown key\\(s\\) 'fade'"),
-        ([{"anim": "rumba"}], "missing required key 'start'"),
+        (
+            [{"anim": "rumba"}, {"anim": "flair"}],
+            r"clip\[1\].*starts at 0 s \(no start given: 0 by default\), with the previous entry, which then never plays",
+        ),
+        (
+            [{"anim": "rumba", "start": 2}, {"anim": "flair"}],
+            r"clip\[1\].*starts at 0.0 s \(no start given: 0 by default\), before the previous entry \(2.0 s\)",
+        ),
         ([{"anim": "rumba", "start": 0, "speed": 0}], "speed must be between 1e-06 and 1e\\+06"),
         ([{"anim": "rumba", "start": 0, "speed": float("nan")}], "speed must be a finite number"),
         ([{"anim": "rumba", "start": 0, "blend": -1}], "blend must be 0 \\(a cut\\) or 1e-06 to"),
