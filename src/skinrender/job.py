@@ -116,6 +116,7 @@ class RenderJob:
     model: str | None  # None: the embedded dancer
     timeline: str | None  # a spec ("a@0, b@3+0.5"), a .toml/.json path, or None: the first clip
     root_motion: RootMotion | None = None  # None: the timeline file's root_motion, else "keep"
+    root_joint: str | None = None  # None: the timeline file's root_joint, else the body's joint
     output: OutputSpec = field(default_factory=OutputSpec)
     time: TimeSpec = field(default_factory=TimeSpec)
     image: ImageSpec = field(default_factory=ImageSpec)

@@ -350,6 +350,15 @@ OPTIONS: tuple[Option, ...] = (
         choices=ROOT_MOTIONS,
     ),
     Option(
+        "root_joint",
+        "root_joint",
+        "input",
+        "the skin joint --root-motion in-place holds on the spot (default: the timeline file's "
+        "root_joint, else the hips: the deepest joint above nearly all of the skin; `skinrender info` names it)",
+        text,
+        metavar="NAME",
+    ),
+    Option(
         "out",
         "output.path",
         "output",

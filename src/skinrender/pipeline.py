@@ -33,7 +33,7 @@ from skinrender.output import alpha_warning, open_writer
 from skinrender.output.exr import camera_header
 from skinrender.output.targets import Target, parse_target, plan_outputs
 from skinrender.output.video import fps_fraction
-from skinrender.posing import resolve_timeline, timeline_length, world_poses
+from skinrender.posing import held_joint, resolve_timeline, timeline_length, world_poses
 from skinrender.renderer.film import FilmLook
 from skinrender.renderer.lighting import Lighting
 from skinrender.renderer.prefilter import environment_key, prefiltered_environment
@@ -70,6 +70,7 @@ class RunReport:
     gl: dict[str, str] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()  # what the loader repaired or ignored in the model, and output caveats
     legend: list[dict] = field(default_factory=list)  # joints and weights views: joint -> colour
+    root_joint: str | None = None  # the joint in-place root motion held (None: root motion kept)
 
     @property
     def fps(self) -> float:
@@ -86,6 +87,7 @@ class RunReport:
             "stages": {k: round(v, 4) for k, v in self.stages.items()},
             "gl": self.gl,
             "warnings": list(self.warnings),
+            "root_joint": self.root_joint,
             **({"joint_legend": self.legend} if self.legend else {}),
         }
 
@@ -117,6 +119,7 @@ def run(
         skipped=len(prepared.plan.indices) - len(todo),
         warnings=prepared.asset.warnings + prepared.timeline.warnings + ((dropped,) if dropped else ()),
         legend=prepared.legend,
+        root_joint=prepared.root_joint,
     )
     if len(todo) == 0:
         report.seconds = time.perf_counter() - started
@@ -218,6 +221,14 @@ class PreparedJob:
     model: str = ""  # the model's file name, for EXR headers
 
     @property
+    def root_joint(self) -> str | None:
+        """The name of the joint in-place root motion holds; None when the timeline keeps root motion."""
+        if self.timeline.root_motion != "in-place":
+            return None
+        joint = held_joint(self.asset, self.timeline)
+        return None if joint is None else self.asset.nodes.names[joint]
+
+    @property
     def projection(self) -> np.ndarray:
         """(4, 4) float32, the projection of every frame."""
         return self.camera.projection.astype(np.float32)
@@ -261,7 +272,9 @@ def prepare(job: RenderJob, asset: Asset | None = None, draw_list: drawlist.Draw
     if asset is None:
         asset = load_model(job.model, job.limits)
     background = parse_colour(job.image.background)
-    timeline = resolve_timeline(asset, job.timeline, root_motion=job.root_motion, limits=job.limits)
+    timeline = resolve_timeline(
+        asset, job.timeline, root_motion=job.root_motion, root_joint=job.root_joint, limits=job.limits
+    )
     if job.time.loops is not None and len(timeline.entries) > 1:
         raise OptionError(
             f"repeats one clip seamlessly, but the timeline has {len(timeline.entries)} entries; "

@@ -8,7 +8,7 @@ import numpy as np
 
 from skinrender.anim.entries import cycle_seconds
 from skinrender.anim.hierarchy import local_to_model
-from skinrender.anim.rootmotion import pin_root, root_joint
+from skinrender.anim.rootmotion import body_joint, figure_root, pin_root, skin_joint_named
 from skinrender.anim.sample import rest_pose
 from skinrender.anim.timeline import ClipStates, Timeline, evaluate_timeline
 from skinrender.asset import Asset
@@ -17,16 +17,23 @@ from skinrender.limits import Limits
 from skinrender.options import RootMotion
 from skinrender.timeline_spec import timeline_from_option
 
-__all__ = ["resolve_timeline", "timeline_length", "world_poses"]
+__all__ = ["held_joint", "resolve_timeline", "timeline_length", "world_poses"]
 
 
 def resolve_timeline(
-    asset: Asset, spec: str | None, *, root_motion: RootMotion | None = None, limits: Limits | None = None
+    asset: Asset,
+    spec: str | None,
+    *,
+    root_motion: RootMotion | None = None,
+    root_joint: str | None = None,
+    limits: Limits | None = None,
 ) -> Timeline:
     """A timeline spec or file; None plays the first clip.
 
     ``root_motion`` None keeps what the timeline file says (else "keep"); "keep" or "in-place"
-    overrides it. ``limits`` bound loading clips from other files (the model's limits).
+    overrides it. ``root_joint`` (a skin joint's name) overrides the file's ``root_joint`` and the
+    rule (OptionError when no skin joint has that name). ``limits`` bound loading clips from other
+    files (the model's limits).
     """
     if not asset.clips:
         if spec is not None:
@@ -36,7 +43,20 @@ def resolve_timeline(
             )
         return Timeline(entries=())
     timeline = timeline_from_option(spec if spec is not None else "#0", asset, limits=limits)
-    return timeline if root_motion is None else replace(timeline, root_motion=root_motion)
+    if root_motion is not None:
+        timeline = replace(timeline, root_motion=root_motion)
+    if root_joint is not None:
+        try:
+            timeline = replace(timeline, root_joint=skin_joint_named(asset.nodes, asset.skins, root_joint))
+        except ValueError as exc:
+            raise OptionError(f"{asset.path}: {exc}", option="root_joint", value=root_joint) from None
+    return timeline
+
+
+def held_joint(asset: Asset, timeline: Timeline) -> int | None:
+    """Sorted index of the joint in-place root motion holds: the timeline's, else the body's joint
+    (None for a model without skins)."""
+    return timeline.root_joint if timeline.root_joint is not None else body_joint(asset)
 
 
 def timeline_length(asset: Asset, timeline: Timeline) -> float:
@@ -61,11 +81,8 @@ def world_poses(
         return local_to_model(asset.nodes, pose), pose.weights, None
     pose, states = evaluate_timeline(timeline, asset.nodes, times)
     world = local_to_model(asset.nodes, pose)
-    if timeline.root_motion == "in-place":
-        played = [timeline.clips[e.clip] for e in timeline.entries]
-        played += [timeline.clips[e.clip] for layer in timeline.layers for e in layer.entries]
-        root = root_joint(asset.nodes, asset.skins, played)
-        if root is not None:
-            reference, _ = evaluate_timeline(timeline, asset.nodes, times, at_first_key=True)
-            world = pin_root(world, local_to_model(asset.nodes, reference), asset.nodes, root)
+    if timeline.root_motion == "in-place" and (root := held_joint(asset, timeline)) is not None:
+        reference, _ = evaluate_timeline(timeline, asset.nodes, times, at_first_key=True)
+        figure = figure_root(asset.nodes, asset.skins, root)
+        world = pin_root(world, local_to_model(asset.nodes, reference), asset.nodes, root, figure)
     return world, pose.weights, states

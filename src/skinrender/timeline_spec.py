@@ -10,8 +10,9 @@ Entries are split on ',' and each entry on its last '@', so clip names may conta
 relative path there is relative to the current folder.
 
 A file (``.toml`` or ``.json``) has ``[[clip]]`` tables (the base layer), optional ``[[layer]]``
-tables, each with its own ``[[layer.clip]]`` tables, and an optional ``root_motion``. Entry keys:
-``anim`` (required), ``start`` (default 0, as in the shorthand), ``blend``, ``ease``, ``clock``, ``speed``, ``from``, ``to``,
+tables, each with its own ``[[layer.clip]]`` tables, an optional ``root_motion`` and an optional
+``root_joint`` (the skin joint in-place holds). Entry keys: ``anim`` (required), ``start``
+(default 0, as in the shorthand), ``blend``, ``ease``, ``clock``, ``speed``, ``from``, ``to``,
 ``loop``, ``file`` (relative to the timeline file's folder), and in additive layers ``reference``.
 Layer keys: ``name``, ``mode``, ``weight``, ``mask``, ``exclude``, ``clip``.
 
@@ -35,6 +36,7 @@ import numpy as np
 from skinrender.anim.entries import CLOCKS, EASES, LOOPS, TimelineEntry
 from skinrender.anim.hierarchy import subtree_mask
 from skinrender.anim.layers import MODES, Layer
+from skinrender.anim.rootmotion import skin_joint_named
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset, Channel, Clip
 from skinrender.errors import AnimationNotFoundError, TimelineError
@@ -55,7 +57,7 @@ MIN_SPEED, MAX_SPEED = 1e-6, 1e6
 ENTRY_KEYS = ("anim", "start", "blend", "ease", "clock", "speed", "from", "to", "loop", "file")
 LAYER_ENTRY_KEYS = ENTRY_KEYS + ("reference",)
 LAYER_KEYS = ("name", "mode", "weight", "mask", "exclude", "clip")
-TOP_KEYS = ("clip", "layer", "root_motion")
+TOP_KEYS = ("clip", "layer", "root_motion", "root_joint")
 MAX_NESTING = 8  # containers deep; a real timeline file needs 5 (root, layer list, layer, clip list, clip)
 MAX_FILE_BYTES = 4 * 1024**2
 REST_TOLERANCE_DEGREES = 10.0  # rest rotations of name-matched joints further apart than this draw a warning
@@ -65,7 +67,8 @@ GRAMMAR = (
     "  Files (.toml/.json): [[clip]] tables with keys anim, start (default 0), blend, ease (linear|smoothstep),\n"
     "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file;\n"
     "  [[layer]] tables with name, mode (override|additive), weight (0..1), mask, exclude (joint names)\n"
-    "  and [[layer.clip]] entries (plus reference, additive only); root_motion = keep|in-place."
+    "  and [[layer.clip]] entries (plus reference, additive only); root_motion = keep|in-place;\n"
+    "  root_joint = a skin joint's name (what in-place holds; default: the hips)."
 )
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _WHEN = re.compile(rf"\s*(?P<start>{_NUMBER})\s*(?:\+\s*(?P<blend>{_NUMBER})\s*)?")
@@ -345,8 +348,8 @@ def _read(path: str) -> dict:
     if not isinstance(data, dict) or "clip" not in data or set(data) - set(TOP_KEYS):
         found = sorted(data) if isinstance(data, dict) else type(data).__name__
         raise TimelineError(
-            f"{path}: expected a list of 'clip' tables, optional 'layer' tables and "
-            f"'root_motion', found {found}\n{GRAMMAR}"
+            f"{path}: expected a list of 'clip' tables, optional 'layer' tables, "
+            f"'root_motion' and 'root_joint', found {found}\n{GRAMMAR}"
         )
     return data
 
@@ -434,7 +437,14 @@ def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None)
     root_motion = data.get("root_motion", "keep")
     if root_motion not in ROOT_MOTIONS:
         raise TimelineError(f"{path}: root_motion must be one of {', '.join(ROOT_MOTIONS)}, got {root_motion!r}")
-    return Timeline(entries, stack, tuple(resolver.table), root_motion, tuple(resolver.warnings))
+    joint = data.get("root_joint")
+    if joint is not None and not isinstance(joint, str):
+        raise TimelineError(f"{path}: root_joint must be a joint's name (a string), got {joint!r}")
+    try:
+        held = None if joint is None else skin_joint_named(asset.nodes, asset.skins, joint)
+    except ValueError as exc:
+        raise TimelineError(f"{path}: root_joint: {exc}") from None
+    return Timeline(entries, stack, tuple(resolver.table), root_motion, tuple(resolver.warnings), held)
 
 
 def timeline_from_option(value: str, asset: Asset, *, limits: Limits | None = None) -> Timeline:

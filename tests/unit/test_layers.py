@@ -19,7 +19,7 @@ from anim_assets import axis_angle, channel, make_asset, make_clip, make_nodes, 
 from skinrender.anim.entries import TimelineEntry, entry_clip_times
 from skinrender.anim.hierarchy import local_to_model, subtree_mask
 from skinrender.anim.layers import Layer
-from skinrender.anim.rootmotion import root_joint
+from skinrender.anim.rootmotion import body_joint
 from skinrender.anim.timeline import Timeline, evaluate_timeline
 from skinrender.errors import TimelineError
 from skinrender.posing import timeline_length, world_poses
@@ -233,9 +233,10 @@ WALK = make_clip(
 )
 
 
-def test_root_joint_is_the_shallowest_translated_skin_joint():
-    assert root_joint(ARMATURE, [make_skin([1, 2])], [WALK]) == 1  # the Armature is translated but no joint
-    assert root_joint(ARMATURE, [make_skin([2])], [WALK]) is None
+def test_without_skinned_vertices_the_root_joint_is_the_figures_top_joint():
+    assert body_joint(make_asset(ARMATURE, (WALK,), skins=[make_skin([1, 2])])) == 1  # the Armature is no joint
+    assert body_joint(make_asset(ARMATURE, (WALK,), skins=[make_skin([2])])) == 2
+    assert body_joint(make_asset(ARMATURE, (WALK,))) is None  # no skin: nothing to hold
 
 
 def test_in_place_removes_horizontal_travel_exactly_and_keeps_vertical_motion():

@@ -26,6 +26,7 @@ SAMPLES = {
     "anim": ("walk", "walk"),
     "timeline": ("a@0, b@1+0.5", "a@0, b@1+0.5"),
     "root_motion": ("in-place", "in-place"),
+    "root_joint": ("Body", "Body"),
     "out": ("video.mp4", "video.mp4"),
     "overwrite": (None, True),
     "skip_existing": (None, True),

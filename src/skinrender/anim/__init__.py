@@ -10,7 +10,7 @@ from skinrender.anim.entries import TimelineEntry, blend_entries, entry_clip_tim
 from skinrender.anim.hierarchy import local_matrices, local_to_model, subtree_mask
 from skinrender.anim.layers import Layer, apply_layer
 from skinrender.anim.pose import LocalPose
-from skinrender.anim.rootmotion import pin_root, root_joint
+from skinrender.anim.rootmotion import body_joint, pin_root
 from skinrender.anim.sample import clip_time, rest_pose, sample_clip
 from skinrender.anim.skin import joint_palette, morph, node_weights, skin_vertices
 from skinrender.anim.timeline import ClipStates, Timeline, evaluate_timeline
@@ -23,6 +23,7 @@ __all__ = [
     "TimelineEntry",
     "apply_layer",
     "blend_entries",
+    "body_joint",
     "clip_time",
     "entry_clip_times",
     "evaluate_timeline",
@@ -34,7 +35,6 @@ __all__ = [
     "node_weights",
     "pin_root",
     "rest_pose",
-    "root_joint",
     "sample_clip",
     "skin_vertices",
     "subtree_mask",

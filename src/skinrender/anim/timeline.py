@@ -46,6 +46,8 @@ class Timeline:
         remapped to this model's nodes (compared by the entries, not by value)
     root_motion : "keep" or "in-place" (section 4b)
     warnings : what was dropped on the way (channels of another file's clip with no node here)
+    root_joint : sorted index of the joint in-place holds (``root_joint`` / ``--root-joint``);
+        None: the body's joint (``anim.rootmotion.body_joint``)
     """
 
     entries: tuple[TimelineEntry, ...]
@@ -53,6 +55,7 @@ class Timeline:
     clips: tuple[Clip, ...] = field(default=(), compare=False, repr=False)
     root_motion: RootMotion = "keep"
     warnings: tuple[str, ...] = field(default=(), compare=False)
+    root_joint: int | None = None
 
 
 @dataclass(frozen=True)

@@ -294,7 +294,9 @@ def _expand(values: dict, folder: str, prefix: str, models: _LastModel) -> list[
 def _planned(label: str, asset, render: RenderJob, shown: str | None, templated: bool) -> BatchJob:
     """The job with its frame range, or with ``error`` when the model cannot play it."""
     try:
-        timeline = resolve_timeline(asset, render.timeline, root_motion=render.root_motion, limits=render.limits)
+        timeline = resolve_timeline(
+            asset, render.timeline, root_motion=render.root_motion, root_joint=render.root_joint, limits=render.limits
+        )
         length = sequence_length(render.time, render.camera, timeline_length(asset, timeline))
         plan = plan_frames(render.time, length, max_frames=render.limits.max_frames)
         target = parse_target(render.output.path, frame_count=plan.total)

@@ -45,7 +45,10 @@ JOINTS_WIDTH = 110  # the animated-joints lines of the text form wrap here
 
 
 def describe(asset: Asset, label: str) -> dict:
+    from skinrender.anim.rootmotion import body_joint
+
     nodes = asset.nodes
+    root = body_joint(asset)
     return {
         "model": label,
         "generator": asset.generator,
@@ -72,6 +75,7 @@ def describe(asset: Asset, label: str) -> dict:
             }
             for i, skin in enumerate(asset.skins)
         ],
+        "root_joint": None if root is None else nodes.names[root],  # what in-place holds without --root-joint
         "materials": [
             {
                 "index": i,
@@ -142,6 +146,8 @@ def format_text(info: dict) -> str:
         )
     if not info["skins"]:
         lines.append("  (none)")
+    if info["root_joint"] is not None:
+        lines.append(f"root joint (held by --root-motion in-place): {info['root_joint']}")
     lines.append(f"materials ({len(info['materials'])}):")
     lines += [
         f"  {m['index']:<3d} {m['name'] or '(unnamed)':<28s} {m['alpha_mode'].lower()}"

@@ -5,12 +5,17 @@ from __future__ import annotations
 import argparse
 
 from skinrender.cli.options import add_options, given_options
+from skinrender.options import GROUPS, rows
 
 HELP = "write skinned positions and node matrices at one time"
 
+# What decides a pose, as render takes it: the model and every timeline row (--anim, --timeline,
+# --root-motion, --root-joint, ...: the table's first group), so a pose file checks a render's poses.
+POSE_ROWS = tuple(row.name for row in rows() if row.group == GROUPS[0])
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_options(parser, ("model", "anim", "timeline", "backend", "device", "limit"))
+    add_options(parser, (*POSE_ROWS, "backend", "device", "limit"))
     parser.add_argument("--time", type=float, required=True, metavar="T", help="seconds (required)")
     parser.add_argument("--out", required=True, metavar="FILE", help=".npz or .json (required)")
     parser.add_argument(
@@ -30,7 +35,9 @@ def run(args: argparse.Namespace) -> int:
 
     job = RenderJob.from_options(given_options(args))
     asset = load_model(job.model, job.limits)
-    timeline = resolve_timeline(asset, job.timeline, root_motion=job.root_motion, limits=job.limits)
+    timeline = resolve_timeline(
+        asset, job.timeline, root_motion=job.root_motion, root_joint=job.root_joint, limits=job.limits
+    )
     arrays, meta = compute_pose(
         asset,
         timeline,

@@ -82,7 +82,9 @@ def dry_run(job: RenderJob, report: str | None) -> int:
     from skinrender.timing import plan_frames, sequence_length
 
     asset = load_model(job.model, job.limits)
-    timeline = resolve_timeline(asset, job.timeline, root_motion=job.root_motion, limits=job.limits)
+    timeline = resolve_timeline(
+        asset, job.timeline, root_motion=job.root_motion, root_joint=job.root_joint, limits=job.limits
+    )
     length = sequence_length(job.time, job.camera, timeline_length(asset, timeline))
     plan = plan_frames(job.time, length, max_frames=job.limits.max_frames)
     output_target(job, plan)  # refuses what the render would refuse
