@@ -6,7 +6,10 @@
 
 API (keywords are the command line's options, ``--frame-range`` is ``frame_range``):
 
-- ``render_frame(model=None, anim=None, time=0.0, **options)``: one frame, (H, W, 4) uint8 sRGB.
+- ``render_frame(model=None, anim=None, time=0.0, **options)``: one frame, (H, W, 4) uint8 sRGB,
+  framed on that one pose.
+- ``render_frames(model=None, anim=None, **options)``: the frames of a sequence (``start``,
+  ``fps``, ``frames``, ...) in memory, under the one camera ``render`` places for all of them.
 - ``run(job=None, *, progress=None, **options)``: render a job to files; returns a ``RunReport``
   (frames, skipped, seconds, stages, gl, warnings; ``to_json()``).
 - ``RenderJob``: every setting of one render, frozen; ``RenderJob.from_options({...})`` checks
@@ -29,6 +32,7 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "render_frame": "skinrender.api",
+    "render_frames": "skinrender.api",
     "run": "skinrender.api",
     "RunReport": "skinrender.pipeline",
     "RenderJob": "skinrender.job",

@@ -180,6 +180,7 @@ def test_readme_python_examples(gl_ctx, pytester):
     scope: dict = {}
     exec(compile(api, "README.md (Python API)", "exec"), scope)
     assert scope["image"].shape == (512, 512, 4) and scope["image"].dtype == np.uint8
+    assert len(scope["frames"]) == 8 and all(f.shape == (128, 128, 4) for f in scope["frames"])
     assert scope["report"].frames == round(0.708 * 24000 / 1001) and (tmp_path / "walk.mp4").exists()
     assert scope["job"].timeline == "Run" and scope["asset"].clips[1].name == "Walk"
 
