@@ -212,8 +212,10 @@ def test_a_bad_value_is_the_same_error_from_every_front_end(name, text, native, 
     def no_gl(*args, **kwargs):
         pytest.fail("a GL context was created before the options were checked")
 
-    monkeypatch.setattr("skinrender.renderer.backends.create_context", no_gl)
+    # device first: importing it here binds backends.create_context, which must not be patched yet,
+    # or undoing the patch would "restore" no_gl there for the tests that follow.
     monkeypatch.setattr("skinrender.renderer.device.create_context", no_gl)
+    monkeypatch.setattr("skinrender.renderer.backends.create_context", no_gl)
 
     with pytest.raises(OptionError) as keyword:
         skinrender.run(**{name: native, "out": str(tmp_path / "k/")})
