@@ -50,6 +50,8 @@ def resolve_timeline(
             timeline = replace(timeline, root_joint=skin_joint_named(asset.nodes, asset.skins, root_joint))
         except ValueError as exc:
             raise OptionError(f"{asset.path}: {exc}", option="root_joint", value=root_joint) from None
+    if timeline.root_motion == "in-place" and timeline.root_joint is None:
+        timeline = replace(timeline, root_joint=body_joint(asset))  # found once, not per chunk of frames
     return timeline
 
 
