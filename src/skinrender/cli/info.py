@@ -47,7 +47,10 @@ JOINTS_WIDTH = 110  # the animated-joints lines of the text form wrap here
 
 
 def describe(asset: Asset, label: str) -> dict:
+    from skinrender.anim.rootmotion import body_joint
+
     nodes = asset.nodes
+    root = body_joint(asset)
     return {
         "model": label,
         "generator": asset.generator,
@@ -74,6 +77,7 @@ def describe(asset: Asset, label: str) -> dict:
             }
             for i, skin in enumerate(asset.skins)
         ],
+        "root_joint": None if root is None else nodes.names[root],  # what in-place holds without --root-joint
         "materials": [
             {
                 "index": i,
@@ -140,13 +144,15 @@ def format_text(info: dict) -> str:
     if not anims:
         lines.append("  (none)")
     lines.append(f"skins ({len(info['skins'])}):")
-    lines += [f"  {s['index']:<3d} {s['name'] or '(unnamed)':<28s} {s['joints']} joints" for s in info["skins"]] or [
-        "  (none)"
-    ]
-    for s in info["skins"]:
+    for s in info["skins"]:  # each skin's joints under its own header
+        lines.append(f"  {s['index']:<3d} {s['name'] or '(unnamed)':<28s} {s['joints']} joints")
         lines += textwrap.wrap(
             ", ".join(s["joint_names"]), 100, initial_indent="      joints: ", subsequent_indent=" " * 14
         )
+    if not info["skins"]:
+        lines.append("  (none)")
+    if info["root_joint"] is not None:
+        lines.append(f"root joint (held by --root-motion in-place): {info['root_joint']}")
     lines.append(f"materials ({len(info['materials'])}):")
     lines += [
         f"  {m['index']:<3d} {m['name'] or '(unnamed)':<28s} {m['alpha_mode'].lower()}"
