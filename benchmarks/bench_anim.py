@@ -1,15 +1,18 @@
-"""Benchmark: clip sampling + world matrices for many frames (``python benchmarks/bench_anim.py``).
+"""Benchmark: clip sampling + world matrices for many frames.
 
-Rows: Xbot.glb from /work/shared/models (skipped when the loader or the file is missing) and
+    python benchmarks/bench_anim.py [--smoke]
+
+Rows: Xbot.glb from ../shared/models (skipped when the loader or the file is missing) and
 generated skeletons of 67 and 1,024 joints; one clip, and a 3-entry timeline with two blends.
 Xbot also gets walk plus two masked layers (an upper-body override fading in, an additive pose
 on the spine held with loop "once"), and walk in place (root motion). Prints the best of several
 runs. Targets: under 50 ms for 1,000 Xbot-sized frames, linear in joints x frames; the two layers
-at most 2.5x one clip.
+at most 2.5x one clip. ``--smoke``: 10 frames, one run, rigs of 4 and 16 joints (checks that it runs).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -26,6 +29,7 @@ MODELS = Path(__file__).resolve().parents[1].parent / "shared" / "models"
 FRAMES = 1000
 FPS = 100.0
 REPEATS = 9
+JOINTS = (67, 1024)
 
 
 def generated_rig(joints: int, seed: int = 0) -> tuple[Nodes, tuple[Clip, ...]]:
@@ -76,17 +80,19 @@ def generated_rig(joints: int, seed: int = 0) -> tuple[Nodes, tuple[Clip, ...]]:
     return nodes, tuple(clips)
 
 
-def best_ms(fn) -> float:
+def best_ms(fn, repeats: int) -> float:
     best = np.inf
-    for _ in range(REPEATS):
+    for _ in range(repeats):
         start = time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - start)
     return best * 1e3
 
 
-def measure(label: str, nodes: Nodes, clips: tuple[Clip, ...]) -> list[tuple[str, int, int, float, float]]:
-    times = np.arange(FRAMES) / FPS
+def measure(
+    label: str, nodes: Nodes, clips: tuple[Clip, ...], frames: int, repeats: int
+) -> list[tuple[str, int, int, float, float]]:
+    times = np.arange(frames) / FPS
     clip = clips[0]
     one = lambda: local_to_model(nodes, sample_clip(clip, nodes, clip_time(times, clip.duration)))  # noqa: E731
     spec = ", ".join(f"#{clips[i].index}@{s}" for i, s in zip(range(3), ("0", "3+0.5", "6+1")))
@@ -95,16 +101,16 @@ def measure(label: str, nodes: Nodes, clips: tuple[Clip, ...]) -> list[tuple[str
     blended = lambda: local_to_model(nodes, evaluate_timeline(timeline, nodes, times)[0])  # noqa: E731
     rows = []
     for what, fn in (("one clip", one), ("3-entry timeline", blended)):
-        ms = best_ms(fn)
-        rows.append((f"{label}, {what}", nodes.count, FRAMES, ms, ms * 1e6 / (nodes.count * FRAMES)))
+        ms = best_ms(fn, repeats)
+        rows.append((f"{label}, {what}", nodes.count, frames, ms, ms * 1e6 / (nodes.count * frames)))
     return rows
 
 
-def layered(asset: Asset) -> list[tuple[str, int, int, float, float]]:
+def layered(asset: Asset, frames: int, repeats: int) -> list[tuple[str, int, int, float, float]]:
     """Xbot: walk, an upper-body override (headShake from 0.5 s, 0.3 s blend) and sad_pose added to the spine."""
     nodes, names = asset.nodes, asset.nodes.names
     clip = {c.name: c.index for c in asset.clips}
-    times = np.arange(FRAMES) / FPS
+    times = np.arange(frames) / FPS
 
     def mask(*joints: str) -> np.ndarray:
         return subtree_mask(nodes, np.array([names.index(j) for j in joints])).astype(np.float64)
@@ -118,12 +124,16 @@ def layered(asset: Asset) -> list[tuple[str, int, int, float, float]]:
     still = lambda: world_poses(asset, in_place, times)  # noqa: E731
     rows = []
     for what, fn in (("walk + 2 masked layers", two), ("walk in place", still)):
-        ms = best_ms(fn)
-        rows.append((f"Xbot.glb, {what}", nodes.count, FRAMES, ms, ms * 1e6 / (nodes.count * FRAMES)))
+        ms = best_ms(fn, repeats)
+        rows.append((f"Xbot.glb, {what}", nodes.count, frames, ms, ms * 1e6 / (nodes.count * frames)))
     return rows
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--smoke", action="store_true", help="tiny sizes, one run: checks that the benchmark runs")
+    args = parser.parse_args()
+    frames, repeats, sizes = (10, 1, (4, 16)) if args.smoke else (FRAMES, REPEATS, JOINTS)
     rows = []
     xbot = MODELS / "Xbot.glb"
     try:
@@ -134,10 +144,10 @@ def main() -> int:
         print(f"skipped Xbot row: {'no loader' if load_asset is None else f'{xbot} not found'}")
     else:
         asset = load_asset(str(xbot))
-        rows += measure("Xbot.glb", asset.nodes, asset.clips)
-        rows += layered(asset)
-    for joints in (67, 1024):
-        rows += measure(f"generated {joints} joints", *generated_rig(joints))
+        rows += measure("Xbot.glb", asset.nodes, asset.clips, frames, repeats)
+        rows += layered(asset, frames, repeats)
+    for joints in sizes:
+        rows += measure(f"generated {joints} joints", *generated_rig(joints), frames, repeats)
     print(f"{'case':<40s}{'nodes':>7s}{'frames':>8s}{'ms':>10s}{'ns/(node*frame)':>18s}")
     for label, n, f, ms, per in rows:
         print(f"{label:<40s}{n:>7d}{f:>8d}{ms:>10.1f}{per:>18.1f}")

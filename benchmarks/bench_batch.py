@@ -1,12 +1,12 @@
 """Batch benchmark: one `skinrender batch` with 2 workers vs 20 separate `skinrender` commands.
 
-    python benchmarks/bench_batch.py [--models 20] [--frames 24] [--workers 2]
+    python benchmarks/bench_batch.py [--models 20] [--frames 24] [--workers 2] [--smoke]
 
 The models are generated copies of the two-bone strip fixture (tests/fixtures/builders.py), one
 file each, so every job really loads its own model. Each job renders a 64x64 PNG sequence without
 MSAA: jobs this small are dominated by process start, imports, GL context creation and model
 loading, which is what a batch worker pays once instead of per job. Prints both wall times; the
-outputs of the two runs are checked to be identical.
+outputs of the two runs are checked to be identical. ``--smoke``: 2 models of 2 frames (checks that it runs).
 """
 
 from __future__ import annotations
@@ -34,7 +34,10 @@ def main() -> None:
     parser.add_argument("--models", type=int, default=20)
     parser.add_argument("--frames", type=int, default=24)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--smoke", action="store_true", help="2 models of 2 frames: checks that the benchmark runs")
     args = parser.parse_args()
+    if args.smoke:
+        args.models, args.frames = 2, 2
     with tempfile.TemporaryDirectory(prefix="bench_batch_") as tmp:
         folder = Path(tmp)
         (folder / "models").mkdir()

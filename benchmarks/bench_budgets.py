@@ -1,13 +1,18 @@
-"""Benchmark: peak memory of the budget cases of issue 16 (``python benchmarks/bench_budgets.py``).
+"""Benchmark: peak memory of the budget cases of issue 16.
+
+    python benchmarks/bench_budgets.py [--smoke]
 
 Each case is a tiny file (or pair of images) that used to ask for gigabytes. It runs in a fresh
 process, and the row shows that process's peak resident memory (VmHWM) above the baseline of a
 process that only imports skinrender, next to what the case asked for before the budgets.
 Target: every case stays under its budget (most are refused before anything is allocated).
+``--smoke`` (checks that it runs) shrinks the cases that are costly to make: a 256^2 image, a chain
+of 1,000 nodes and a diff of 256^2 images; the rows then describe the full cases, not what ran.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -33,8 +38,12 @@ def _strip():
     return builders.as_dict(gltf), gltf.binary_blob()
 
 
-def make_cases(folder: Path) -> dict[str, tuple[str, str]]:
-    """name -> (what it asked for before, the budget that bounds it); writes the files."""
+SIDES = {"image": 2048, "chain": 100_000, "diff": 4096}  # the costly inputs' sizes (--smoke: SMOKE)
+SMOKE = {"image": 256, "chain": 1000, "diff": 256}
+
+
+def make_cases(folder: Path, sides: dict[str, int]) -> dict[str, tuple[str, str]]:
+    """name -> (what it asked for before, the budget that bounds it); writes the files of ``sides``' sizes."""
     import imageio.v3 as iio
     import numpy as np
 
@@ -59,7 +68,11 @@ def make_cases(folder: Path) -> dict[str, tuple[str, str]]:
     builders.save_dict(doc, blob, folder, "shared_morphs", "glb")
 
     doc, blob = _strip()
-    png = iio.imwrite("<bytes>", np.random.default_rng(0).integers(0, 256, (2048, 2048, 3), np.uint8), extension=".png")
+    png = iio.imwrite(
+        "<bytes>",
+        np.random.default_rng(0).integers(0, 256, (sides["image"], sides["image"], 3), np.uint8),
+        extension=".png",
+    )
     doc["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(png)})
     doc["buffers"][0]["byteLength"] = len(blob) + len(png)
     doc["images"] = [{"bufferView": len(doc["bufferViews"]) - 1}] * 1000
@@ -95,9 +108,9 @@ def make_cases(folder: Path) -> dict[str, tuple[str, str]]:
     )
     builders.save_dict(doc, blob + extra, folder, "shared_sampler", "glb")
 
-    (folder / "chain.gltf").write_text(json.dumps(builders.chain_document(100_000)))
+    (folder / "chain.gltf").write_text(json.dumps(builders.chain_document(sides["chain"])))
 
-    image = np.random.default_rng(1).integers(0, 256, (4096, 4096, 4), np.uint8)
+    image = np.random.default_rng(1).integers(0, 256, (sides["diff"], sides["diff"], 4), np.uint8)
     iio.imwrite(folder / "a.png", image)
     image[100:200, 100:200] = 0
     iio.imwrite(folder / "b.png", image)
@@ -138,9 +151,12 @@ def run_case(name: str, folder: Path) -> None:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--smoke", action="store_true", help="small inputs: checks that the benchmark runs")
+    args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        cases = make_cases(folder)
+        cases = make_cases(folder, SMOKE if args.smoke else SIDES)
 
         def measure(case: str) -> dict:
             command = [sys.executable, __file__, case, str(folder)]
@@ -157,7 +173,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 3:
+    if len(sys.argv) == 3 and not sys.argv[1].startswith("-"):  # a case, in its own process (measure)
         if sys.argv[1] == "baseline":
             import skinrender.gltf
             import skinrender.golden  # noqa: F401

@@ -1,10 +1,11 @@
 """Environment prefiltering: once per environment and process (issue 12: under 1 s for a 2k map).
 
-    python benchmarks/bench_environment.py [--repeats 3]
+    python benchmarks/bench_environment.py [--repeats 3] [--smoke]
 
 Times, best of the repeats, wall and CPU: the built-in studio (made in numpy, then prefiltered),
 a 2048x1024 equirect map already in memory (box-downsampled to 512x256, 6 GGX levels, SH), the
 same map read from an OpenEXR file first, and the BRDF table (computed once per process).
+``--smoke``: one repeat (the work per case is fixed by the prefilter's sizes; checks that it runs).
 """
 
 from __future__ import annotations
@@ -49,7 +50,10 @@ def best(repeats: int, work) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--smoke", action="store_true", help="one repeat: checks that the benchmark runs")
     args = parser.parse_args()
+    if args.smoke:
+        args.repeats = 1
     image = two_k_map()
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "sky.exr"

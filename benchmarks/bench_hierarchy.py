@@ -1,14 +1,18 @@
-"""Benchmark: load time and world-matrix time against hierarchy depth (``python benchmarks/bench_hierarchy.py``).
+"""Benchmark: load time and world-matrix time against hierarchy depth.
+
+    python benchmarks/bench_hierarchy.py [DEPTH ...] [--smoke]
 
 Each row is one chain of N nodes (node i the parent of node i + 1), written as .gltf and loaded
 with ``load_asset``; then the world matrices of 8 rest-pose frames. Target: both grow linearly
 with depth, and a 1,000,000-node chain loads in seconds (before: 100,000 nodes took ~4 minutes,
 because node building and scene membership made one pass over every node per depth level).
-Pass depths as arguments to choose the rows (default 1000 10000 100000 1000000).
+Pass depths as arguments to choose the rows (default 1000 10000 100000 1000000); ``--smoke``:
+depths 10 and 100 (checks that it runs).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import tempfile
@@ -51,4 +55,8 @@ def main(depths: list[int]) -> None:
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [1000, 10000, 100000, 1000000])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("depths", type=int, nargs="*", default=[1000, 10000, 100000, 1000000])
+    parser.add_argument("--smoke", action="store_true", help="depths 10 and 100: checks that the benchmark runs")
+    args = parser.parse_args()
+    main([10, 100] if args.smoke else args.depths)

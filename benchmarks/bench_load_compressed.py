@@ -1,6 +1,6 @@
 """Benchmark: load_asset on Draco and meshopt files against the same model uncompressed.
 
-    python benchmarks/bench_load_compressed.py [--cli /tmp/gt/node_modules/.bin/gltf-transform]
+    python benchmarks/bench_load_compressed.py [--cli /tmp/gt/node_modules/.bin/gltf-transform] [--smoke]
 
 Rows: the dancer and its committed variants (tests/fixtures/compressed/), CesiumMan from
 ../shared (skipped when absent; the Khronos Draco one is a .gltf with a JPEG beside it), and, with
@@ -10,6 +10,8 @@ compressed here by gltf-transform's ``draco`` and ``meshopt`` at their defaults 
 uncompressed one, and for a Draco .glb the best time of ``DracoPy.decode`` over its primitives one
 after the other (the loader decodes them on up to ``os.cpu_count()`` threads).
 Target (issue 12): loading and decoding a Draco or meshopt file costs at most 2x the uncompressed file.
+``--smoke``: one load of each file and a grid of 100 vertices (checks that it runs; without
+``--cli`` the grid is loaded uncompressed only).
 """
 
 from __future__ import annotations
@@ -120,7 +122,7 @@ def compressed(cli: str, source: Path, folder: Path, commands: dict[str, list[st
 DEFAULTS = {"draco": ["draco"], "meshopt": ["meshopt"]}
 
 
-def rows(cli: str | None, folder: Path) -> list[tuple[str, Path, list[tuple[str, Path]]]]:
+def rows(cli: str | None, folder: Path, smoke: bool) -> list[tuple[str, Path, list[tuple[str, Path]]]]:
     out = [
         (
             "dancer",
@@ -135,25 +137,29 @@ def rows(cli: str | None, folder: Path) -> list[tuple[str, Path, list[tuple[str,
             variants.insert(0, ("draco (Khronos .gltf + .bin + JPEG)", cesium_draco))
         if variants:
             out.append((model.stem, model, variants))
-    if cli:
-        grid = builders.save(skinned_grid(500), folder, "grid")
+    if cli or smoke:  # --smoke without --cli: a small grid, loaded uncompressed only
+        side = 10 if smoke else 500
+        grid = builders.save(skinned_grid(side), folder, "grid")
         commands = DEFAULTS | {"draco --decode-speed 10": ["draco", "--decode-speed", "10"]}
-        out.append(("skinned grid 250,000 vertices", grid, compressed(cli, grid, folder, commands)))
+        variants = compressed(cli, grid, folder, commands) if cli else []
+        out.append((f"skinned grid {side * side:,} vertices", grid, variants))
     return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cli", help="the gltf-transform executable, to compress the models and the grid")
+    parser.add_argument("--smoke", action="store_true", help="one load of each file: checks that the benchmark runs")
     args = parser.parse_args()
-    print(f"| model | file | bytes | load ms (best of {REPEATS}) | x uncompressed | DracoPy.decode ms |")
+    repeats = 1 if args.smoke else REPEATS
+    print(f"| model | file | bytes | load ms (best of {repeats}) | x uncompressed | DracoPy.decode ms |")
     print("|---|---|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
-        for name, plain, variants in rows(args.cli, Path(tmp)):
-            base, *others = best_of([plain] + [path for _, path in variants])
+        for name, plain, variants in rows(args.cli, Path(tmp), args.smoke):
+            base, *others = best_of([plain] + [path for _, path in variants], repeats)
             print(f"| {name} | uncompressed | {plain.stat().st_size:,} | {1000 * base:.1f} | 1.00 |  |")
             for (label, path), t in zip(variants, others):
-                decoder = draco_decoder_time(path)
+                decoder = draco_decoder_time(path, repeats)
                 cell = "" if decoder is None else f"{1000 * decoder:.1f}"
                 print(f"| {name} | {label} | {path.stat().st_size:,} | {1000 * t:.1f} | {t / base:.2f} | {cell} |")
 

@@ -1,7 +1,7 @@
 """The raw moderngl floor under the renderer (issue "Headless GPU renderer": speed).
 
     python benchmarks/bench_raw_moderngl.py [--frames 120] [--repeats 3] [--srgb] [--resolve blit|shader]
-                                            [--studio] [--depth-texture] [--pbo]
+                                            [--studio] [--depth-texture] [--pbo] [--smoke]
 
 The minimal path the issue measures: the same ~30k-triangle, 4-influence tube as
 bench_renderer.py, joint matrices in an RGBA32F texture read with texelFetch in the vertex
@@ -11,24 +11,32 @@ Each flag adds one feature of the renderer, to find which ones cost:
 
   --srgb           SRGB8_ALPHA8 targets (textures) written with GL_FRAMEBUFFER_SRGB on
   --resolve shader resolve (and flip rows) in a full-screen pass reading the samples
-  --studio         the renderer's lit fragment stage (two GGX lights) instead of one N.L
+  --studio         the renderer's lighting (include/lighting.glsl: the GGX key light and the
+                   image-based light of the built-in studio, on the constant-roughness path)
+                   instead of one N.L; its irradiance per fragment (the renderer's is per vertex)
   --depth-texture  depth as a (multisample) texture rather than a renderbuffer
   --pbo            read into a ring of pixel-pack buffers, collected one frame later
 
 Prints best frames/s and least process CPU ms per frame (all threads) over ``--repeats`` runs.
+``--smoke`` (checks that it runs): 64x64, 4 frames, one run, of the bare path and of every feature at once.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from collections import deque
 
 import moderngl
 import numpy as np
 
-from bench_renderer import CASES, bend_palettes, camera, tube_mesh
+from bench_renderer import CASES, SMOKE_CASES, bend_palettes, camera, tube_mesh
 from skinrender.renderer import create_context
+from skinrender.renderer.film import FilmLook
+from skinrender.renderer.ibl import EnvironmentLight
+from skinrender.renderer.lighting import Lighting
+from skinrender.renderer.prefilter import LUT_SIZE
 from skinrender.renderer.shaders import read_shader_file
 
 GL_FRAMEBUFFER_SRGB = 0x8DB9
@@ -71,21 +79,30 @@ void main() {
 }
 """
 
-STUDIO_FRAGMENT = (
-    """
+ROUGHNESS = 0.5  # bench_renderer.py's tube material: metallic 0, roughness 0.5
+STUDIO_FRAGMENT = """
 #version 330 core
+#define CONSTANT_ROUGHNESS
+#define BRDF_COLUMNS {columns}
 in vec3 v_normal;
 in vec3 v_view_position;
 out vec4 f_color;
-"""
-    + read_shader_file("include/lighting.glsl")
-    + """
-void main() {
-    vec3 rgb = studio_lighting(normalize(v_normal), normalize(-v_view_position), vec3(0.8, 0.55, 0.4), 0.0, 0.5);
+{lighting}
+void main() {{
+    vec3 n = normalize(v_normal);
+    vec3 rgb = studio_lighting(n, normalize(-v_view_position), vec3(0.8, 0.55, 0.4), 0.0, {roughness}, vec3(0.04),
+                               1.0, 1.0, environment_irradiance(n));
     f_color = vec4(rgb, 1.0);
-}
+}}
 """
-)
+INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$', re.MULTILINE)
+
+
+def inlined(name: str, seen: set[str]) -> str:
+    """Shader chunk ``name`` with its includes pasted in, each chunk once (moderngl's includes do not nest)."""
+    seen.add(name)
+    return INCLUDE.sub(lambda m: "" if m[1] in seen else inlined(m[1], seen), read_shader_file(name))
+
 
 RESOLVE_VERTEX = """
 #version 330 core
@@ -115,7 +132,12 @@ class RawPath:
     def __init__(self, ctx: moderngl.Context, mesh, size: tuple[int, int, int], args) -> None:
         width, height, msaa = size
         self.ctx, self.size, self.msaa, self.args = ctx, (width, height), msaa, args
-        fragment = STUDIO_FRAGMENT if args.studio else SIMPLE_FRAGMENT
+        fragment = SIMPLE_FRAGMENT
+        self.light = None
+        if args.studio:
+            lighting = inlined("include/lighting.glsl", set())
+            fragment = STUDIO_FRAGMENT.format(columns=LUT_SIZE, lighting=lighting, roughness=ROUGHNESS)
+            self.light = EnvironmentLight(ctx, Lighting(), FilmLook())
         self.program = ctx.program(vertex_shader=VERTEX, fragment_shader=fragment)
         self.program["u_matrices"].value = 0
         buffers = [
@@ -155,6 +177,8 @@ class RawPath:
         self.program["u_view_projection"].write((projection @ view).T.copy().tobytes())
         if "u_view" in self.program:
             self.program["u_view"].write(view.T.copy().tobytes())
+        if self.light is not None:
+            self.light.bind(self.program, view, ROUGHNESS)
         self.scene.use()
         if self.args.srgb:
             ctx.enable_direct(GL_FRAMEBUFFER_SRGB)
@@ -211,18 +235,25 @@ def main() -> None:
     parser.add_argument("--studio", action="store_true")
     parser.add_argument("--depth-texture", action="store_true")
     parser.add_argument("--pbo", action="store_true")
+    parser.add_argument("--smoke", action="store_true", help="64x64, 4 frames, one run: checks that the benchmark runs")
     args = parser.parse_args()
+    configurations = [args]
+    if args.smoke:
+        args.frames, args.repeats = 4, 1
+        every = {"srgb": True, "resolve": "shader", "studio": True, "depth_texture": True, "pbo": True}
+        configurations.append(argparse.Namespace(**{**vars(args), **every}))
     ctx = create_context("auto")
     mesh = tube_mesh()
     palettes = bend_palettes(args.frames)
-    features = [name for name in ("srgb", "studio", "depth_texture", "pbo") if getattr(args, name)]
-    print(
-        f"{ctx.info['GL_RENDERER']}; raw moderngl, {len(mesh.indices) // 3} triangles; "
-        f"resolve {args.resolve}; {' '.join(features) or 'no extra features'}"
-    )
-    for size in CASES:
-        fps, cpu = measure(RawPath(ctx, mesh, size, args), palettes, args.repeats)
-        print(f"{size[0]}x{size[1]} msaa {size[2]}  raw    {fps:6.1f} frames/s  {cpu:5.1f} ms CPU/frame")
+    for config in configurations:
+        features = [name for name in ("srgb", "studio", "depth_texture", "pbo") if getattr(config, name)]
+        print(
+            f"{ctx.info['GL_RENDERER']}; raw moderngl, {len(mesh.indices) // 3} triangles; "
+            f"resolve {config.resolve}; {' '.join(features) or 'no extra features'}"
+        )
+        for size in SMOKE_CASES if args.smoke else CASES:
+            fps, cpu = measure(RawPath(ctx, mesh, size, config), palettes, args.repeats)
+            print(f"{size[0]}x{size[1]} msaa {size[2]}  raw    {fps:6.1f} frames/s  {cpu:5.1f} ms CPU/frame")
     ctx.release()
 
 

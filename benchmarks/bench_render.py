@@ -1,6 +1,6 @@
 """Render and output benchmark (issues: renderer speed, outputs and speed).
 
-    python benchmarks/bench_render.py [--frames 240] [--quick] [--memory]
+    python benchmarks/bench_render.py [--frames 240] [--quick] [--memory] [--smoke]
 
 For each model (Fox.glb "Walk" from ../shared/models when present, and the embedded dancer) and
 each size (1280x720 MSAA 4, 512x512 no MSAA) it measures, in one run:
@@ -10,7 +10,8 @@ each size (1280x720 MSAA 4, 512x512 no MSAA) it measures, in one run:
 - png / exr / mp4: the whole pipeline (pose, render, readback, encode, write)
 
 so skinrender's own overhead is a ratio that holds on a noisy machine. ``--memory`` also runs an
-mp4 render of 100 and 10,000 frames in subprocesses and compares their peak RSS.
+mp4 render of 100 and 10,000 frames in subprocesses and compares their peak RSS. ``--smoke``
+(checks that it runs): 4 frames at 64x64 with and without MSAA, and ``--memory`` at 2 and 8 frames.
 """
 
 from __future__ import annotations
@@ -29,10 +30,13 @@ import numpy as np
 from skinrender.job import ImageSpec, OutputSpec, RenderJob, TimeSpec
 from skinrender.output import open_writer
 from skinrender.output.targets import parse_target, plan_outputs
-from skinrender.pipeline import default_renderer, prepare, run
+from skinrender.pipeline import prepare, render_settings, run
+from skinrender.renderer import RenderDevice
 
 MODELS = Path(__file__).resolve().parents[2] / "shared" / "models"
 SIZES = [(1280, 720, 4), (512, 512, 0)]
+SMOKE_SIZES = [(64, 64, 4), (64, 64, 0)]
+MEMORY_FRAMES = (100, 10_000)  # the two mp4 renders whose peak memory --memory compares
 OUTPUTS = {"png": "frames/", "exr": "frames/####.exr", "mp4": "out.mp4"}
 ENCODE_DISTINCT = 24  # distinct frames kept in memory for the encode-only run, cycled
 
@@ -58,7 +62,8 @@ def make_job(model, anim, size, frames, out) -> RenderJob:
 def render_only(job: RenderJob, wants: str) -> tuple[float, list[np.ndarray]]:
     prepared = prepare(job)
     kept = []
-    with default_renderer(job, wants, False, prepared.background) as renderer:
+    with RenderDevice(job.backend, job.device) as device:
+        renderer = device.renderer(render_settings(job, prepared, wants))
         renderer.upload(prepared.draw_list.meshes)
         t0 = time.perf_counter()
         for frame in renderer.render_many(prepared.frame_inputs(prepared.plan.indices)):
@@ -103,7 +108,11 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=240)
     parser.add_argument("--quick", action="store_true", help="only the first model and size")
     parser.add_argument("--memory", action="store_true", help="also compare peak memory for 100 vs 10,000 frames")
+    parser.add_argument("--smoke", action="store_true", help="tiny sizes and counts: checks that the benchmark runs")
     args = parser.parse_args()
+    sizes, memory_frames = SIZES, MEMORY_FRAMES
+    if args.smoke:
+        args.frames, args.memory, sizes, memory_frames = 4, True, SMOKE_SIZES, (2, 8)
 
     print(f"# {args.frames} frames, cpu count {os.cpu_count()}; fps = frames per second")
     print("# bound: the throughput when rendering and encoding share the same cores, 1 / (1/render + 1/encode);")
@@ -114,7 +123,7 @@ def main() -> None:
     )
     with tempfile.TemporaryDirectory() as tmp:
         for name, model, anim in scenarios()[: 1 if args.quick else None]:
-            for size in SIZES[: 1 if args.quick else None]:
+            for size in sizes[: 1 if args.quick else None]:
                 label = f"{name} {size[0]}x{size[1]} msaa{size[2]}"
                 job = make_job(model, anim, size, args.frames, "")
                 rendered = {wants: render_only(job, wants) for wants in ("srgb8", "linear")}
@@ -132,16 +141,17 @@ def main() -> None:
                         )
                     )
                     e2e = end_to_end(job_fmt)
-                    steady = args.frames / (e2e - startup)
+                    # a few frames end to end may take no longer than the start-up: no steady rate then
+                    steady = args.frames / (e2e - startup) if e2e > startup else float("nan")
                     print(
                         f"{label:<30} {fmt:>4} {render_fps:7.1f} {encode_fps:7.1f} {bound:7.1f} "
                         f"{args.frames / e2e:7.1f} {steady:7.1f} {steady / bound:12.2f} {startup:7.2f}",
                         flush=True,
                     )
         if args.memory:
-            small, large = peak_rss_mb(100, tmp), peak_rss_mb(10_000, tmp)
+            (few, many), (small, large) = memory_frames, (peak_rss_mb(n, tmp) for n in memory_frames)
             print(
-                f"peak RSS mp4 128x128: 100 frames {small:.0f} MB, 10,000 frames {large:.0f} MB "
+                f"peak RSS mp4 128x128: {few:,} frames {small:.0f} MB, {many:,} frames {large:.0f} MB "
                 f"({(large / small - 1) * 100:+.1f}%)"
             )
 

@@ -1,11 +1,12 @@
 """Renderer throughput on a synthetic skinned mesh (issue "Headless GPU renderer": speed).
 
-    python benchmarks/bench_renderer.py [--frames 120] [--repeats 3] [--ground]
+    python benchmarks/bench_renderer.py [--frames 120] [--repeats 3] [--ground] [--smoke]
 
 A ~30k-triangle tube skinned to a ~60-joint chain, bent differently every frame, rendered with
 Renderer.render_many (render + readback, output "srgb8") at 1280x720 MSAA 4 and 512x512 without
 MSAA, lit and unlit. The CPU is shared, so each case runs ``--repeats`` times after a warm-up and
-the best frames/s is printed.
+the best frames/s is printed. ``--smoke``: 64x64 with and without MSAA, 4 frames, one run, with
+the ground (checks that it runs).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from skinrender.renderer.scene import Draw, FrameInputs, Ground, MaterialData, M
 JOINTS = 60
 RINGS, SEGMENTS = 250, 60  # 249 * 60 * 2 = 29,880 triangles
 CASES = [(1280, 720, 4), (512, 512, 0)]
+SMOKE_CASES = [(64, 64, 4), (64, 64, 0)]
 SHADES = ["lit", "unlit"]
 
 
@@ -107,13 +109,16 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=120)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--ground", action="store_true", help="also draw the floor with its shadow")
+    parser.add_argument("--smoke", action="store_true", help="64x64, 4 frames, one run: checks that the benchmark runs")
     args = parser.parse_args()
+    if args.smoke:
+        args.frames, args.repeats, args.ground = 4, 1, True
     ctx = create_context("auto")
     mesh = tube_mesh()
     palettes = bend_palettes(args.frames)
     print(f"{ctx.info['GL_RENDERER']}; {len(mesh.indices) // 3} triangles, {JOINTS} joints, {args.frames} frames")
     ground = Ground(height=-1.0, center=(0.0, 0.0, 0.0), radius=1.1) if args.ground else None
-    for size in CASES:
+    for size in SMOKE_CASES if args.smoke else CASES:
         for shade in SHADES:
             fps, cpu = frames_per_second(ctx, mesh, palettes, size, shade, args.repeats, ground)
             print(f"{size[0]}x{size[1]} msaa {size[2]}  {shade:5s}  {fps:6.1f} frames/s  {cpu:5.1f} ms CPU/frame")

@@ -1,6 +1,6 @@
 """Start-up benchmark (issue 14 item 1): time to the first written frame and peak memory, by frame count.
 
-    python benchmarks/bench_startup.py [--counts 100 10000 10000000] [--repeats 3] [--turntable]
+    python benchmarks/bench_startup.py [--counts 100 10000 10000000] [--repeats 3] [--turntable] [--smoke]
 
 Each run is a fresh process rendering the embedded dancer's "hip-hop" (64x64, no MSAA, PNG frames
 into a temporary folder) through ``skinrender.cli.main``, the way a user starts a job: it loads
@@ -9,7 +9,7 @@ the job once the first frame is written (the job is otherwise the full N-frame j
 frames and a camera for all of them). Reported per count: the median seconds from ``main`` to the
 first frame over the repeats, and the process's peak memory (VmHWM, not ru_maxrss, which Linux
 carries over from the parent). Targets: the largest count within 2x the time and within 10 % the
-memory of the smallest.
+memory of the smallest. ``--smoke``: counts 10 and 1,000, one run each (checks that it runs).
 """
 
 from __future__ import annotations
@@ -69,7 +69,10 @@ def main() -> None:
     parser.add_argument("--counts", type=int, nargs="+", default=[100, 10_000, 10_000_000])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--turntable", action="store_true", help="a turntable camera (a view per frame)")
+    parser.add_argument("--smoke", action="store_true", help="2 small counts, one run: checks that the benchmark runs")
     args = parser.parse_args()
+    if args.smoke:
+        args.counts, args.repeats = [10, 1000], 1
     print(f"{platform.node()}: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
     print("| frames | first frame (s, median) | peak memory (MB) |")
     print("|---:|---:|---:|")
