@@ -5,20 +5,31 @@ does not survive ``fork``. The parent puts groups of work items on one queue; a 
 group, runs its items in order in one WorkerSession (so the group's model is loaded once) and
 reports frame progress and results on an event queue. A worker that dies (a driver crash) fails
 only the items it held, and is replaced.
+
+A worker says when it starts each item; one that is still on it when the item's time is up (see
+:func:`~skinrender.batch.work.time_allowed`: a hung GL call, an encoder that never returns) is
+stopped, with the processes it started, and replaced: the item fails as timed out and the items
+of its group it had not started go back on the queue. The stopped worker's temporaries and locks
+are then nobody's (:func:`skinrender.atomic.remove_stale_temporaries`).
 """
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import queue
 import signal
+import time
 from collections import deque
+from collections.abc import Callable
 
+from skinrender.batch.processes import descendants, kill
 from skinrender.batch.session import WorkerSession
-from skinrender.batch.work import FramesDone, TaskResult, WorkItem
+from skinrender.batch.work import FramesDone, TaskResult, WorkItem, time_allowed
 
 POLL_SECONDS = 0.5  # how often a silent parent checks that its workers are alive
 STOP_SECONDS = 10.0
+STUCK_GRACE_SECONDS = 2.0  # a stuck worker's time to unwind after SIGTERM, then for its encoder's end
 
 
 def _worker_main(worker: int, todo, events) -> None:
@@ -31,6 +42,7 @@ def _worker_main(worker: int, todo, events) -> None:
         while (group := todo.get()) is not None:
             events.put(("take", worker, [item.key for item in group]))
             for item in group:
+                events.put(("start", worker, item.key))
 
                 def progress(done: int, total: int, key: int = item.key) -> None:
                     events.put(("frames", worker, FramesDone(key, done)))
@@ -43,16 +55,23 @@ def _exit_cleanly(signum: int, frame: object) -> None:
 
 
 class LocalExecutor:
-    """Runs groups of work items on ``workers`` local processes (see the module docstring)."""
+    """Runs groups of work items on ``workers`` local processes (see the module docstring).
 
-    def __init__(self, workers: int) -> None:
+    ``job_timeout`` is ``--job-timeout`` (None: :func:`~skinrender.batch.work.time_allowed`'s default).
+    """
+
+    def __init__(self, workers: int, job_timeout: float | None = None) -> None:
         self.workers = workers
+        self.job_timeout = job_timeout
         self._mp = multiprocessing.get_context("spawn")
         self._todo = self._mp.Queue()
         self._events = self._mp.Queue()
         self._processes: dict[int, multiprocessing.process.BaseProcess] = {}
         self._held: dict[int, set[int]] = {}
+        self._items: dict[int, WorkItem] = {}  # key -> the latest attempt submitted
+        self._running: dict[int, tuple[int, float, float]] = {}  # worker -> key, deadline, seconds allowed
         self._ready: deque = deque()
+        self._early: deque = deque()  # events read while a stuck worker was being stopped
         self._next_id = 0
         for _ in range(workers):
             self._start_worker()
@@ -64,22 +83,33 @@ class LocalExecutor:
         self.close(wait=exc_type is None)
 
     def submit(self, group: list[WorkItem]) -> None:
+        self._items.update((item.key, item) for item in group)
         self._todo.put(group)
 
     def next_event(self) -> FramesDone | TaskResult:
         """The next progress report or result, waiting as long as the workers work."""
         while not self._ready:
+            deadline = min((running[1] for running in self._running.values()), default=float("inf"))
+            wait = max(0.0, min(POLL_SECONDS, deadline - time.monotonic()))
             try:
-                kind, worker, payload = self._events.get(timeout=POLL_SECONDS)
+                kind, worker, payload = self._early.popleft() if self._early else self._events.get(timeout=wait)
             except queue.Empty:
                 self._replace_dead_workers()
+                self._stop_stuck_workers()
                 continue
+            if worker not in self._processes:
+                continue  # from a worker stopped or lost: its items are accounted for already
             if kind == "take":
                 self._held[worker] = set(payload)
-                continue
-            if kind == "result":
-                self._held.get(worker, set()).discard(payload.key)
-            self._ready.append(payload)
+            elif kind == "start":
+                seconds = time_allowed(self._items[payload], self.job_timeout)
+                self._running[worker] = (payload, time.monotonic() + seconds, seconds)
+            else:
+                if kind == "result":
+                    self._held.get(worker, set()).discard(payload.key)
+                    self._running.pop(worker, None)
+                self._ready.append(payload)
+            self._stop_stuck_workers()  # also while other workers keep reporting
         return self._ready.popleft()
 
     def close(self, wait: bool = True) -> None:
@@ -112,11 +142,66 @@ class LocalExecutor:
                 continue
             process.join()
             del self._processes[worker]
+            self._running.pop(worker, None)
             reason = f"the worker process (pid {process.pid}) {exit_description(process.exitcode)} while rendering this"
             self._ready.extend(
                 TaskResult(key, error=reason, failure="crash") for key in sorted(self._held.pop(worker, ()))
             )
             self._start_worker()
+
+    def _stop_stuck_workers(self) -> None:
+        now = time.monotonic()
+        for worker, (key, deadline, seconds) in list(self._running.items()):
+            if now < deadline:
+                continue
+            process = self._processes.pop(worker)
+            stop_worker(process, functools.partial(self._join, process))
+            del self._running[worker]
+            waiting = sorted(self._held.pop(worker, set()) - {key})
+            self._ready.append(
+                TaskResult(
+                    key,
+                    seconds=seconds,
+                    error=f"timed out after {seconds:g} s, so its worker process was stopped "
+                    "(if the job needs longer, raise --job-timeout or split it with --chunk)",
+                    failure="timeout",
+                )
+            )
+            if waiting:  # never started: not theirs to fail
+                self._todo.put([self._items[k] for k in waiting])
+            self._start_worker()
+
+    def _join(self, process: multiprocessing.process.BaseProcess, seconds: float) -> None:
+        """Wait up to ``seconds`` for ``process`` to end, reading the events queue meanwhile: an
+        exiting worker first sends what it has queued, and could not while the queue is full."""
+        deadline = time.monotonic() + seconds
+        while process.is_alive() and (left := deadline - time.monotonic()) > 0:
+            try:
+                self._early.append(self._events.get(timeout=min(0.05, left)))
+            except queue.Empty:
+                pass
+
+
+def stop_worker(process: multiprocessing.process.BaseProcess, join: Callable[[float], None] | None = None) -> None:
+    """Stop a stuck worker and whatever it started, in bounded time; ``join(seconds)`` waits for
+    it to end (default: ``process.join``).
+
+    SIGTERM first, so that it unwinds like an interrupted render (its writers remove their
+    temporaries); one that waits for a hung encoder gets unstuck when the encoder is killed, and
+    one stuck inside a driver call, where no signal handler runs, is killed.
+    """
+    join = join or process.join
+    helpers = descendants(process.pid) if process.pid is not None else []
+    process.terminate()
+    join(STUCK_GRACE_SECONDS)
+    if process.is_alive() and process.pid is not None:
+        helpers += descendants(process.pid)
+        kill(helpers)
+        join(STUCK_GRACE_SECONDS)
+    if process.is_alive():
+        process.kill()
+    process.join()
+    kill(helpers)  # what it could not stop itself: orphans now, found by the list taken before
 
 
 def exit_description(code: int | None) -> str:

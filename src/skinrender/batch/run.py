@@ -6,6 +6,7 @@ import os
 import shutil
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from skinrender.atomic import remove_stale_temporaries
@@ -136,6 +137,8 @@ def run_batch(
     progress: BatchProgress | None = None,
     gallery: str | None = None,
     allow_outside_outputs: bool = False,
+    job_timeout: float | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> BatchReport:
     """Render every job of ``manifest``; a job that fails is reported, the others still run.
 
@@ -144,7 +147,8 @@ def run_batch(
     manifest : str
         A .toml or .json manifest (see :mod:`skinrender.batch.manifest`).
     workers : int, optional
-        Local worker processes (default: one per core). Ignored with ``scheduler``.
+        Local worker processes (default: one per core), at most one per core and one per group
+        of work (:func:`local_workers`). Ignored with ``scheduler``.
     scheduler : str, optional
         ``tcp://HOST:PORT`` of a running Dask scheduler to submit the work to.
     chunk : int, optional
@@ -158,6 +162,11 @@ def run_batch(
         (:func:`skinrender.review.write_batch_gallery`).
     allow_outside_outputs : bool
         Accept outputs outside the manifest's folder (see :mod:`skinrender.batch.manifest`).
+    job_timeout : float, optional
+        Seconds a job (or chunk) may run before it fails as timed out and its worker is stopped
+        (default: :func:`~skinrender.batch.work.time_allowed`'s, which grows with its frames).
+    warn : callable, optional
+        Called with each warning about the batch's settings (``workers`` lowered).
 
     Raises
     ------
@@ -173,11 +182,16 @@ def run_batch(
         raise OptionError(f"--retries {retries}: must be 0 or more")
     if workers is not None and workers < 1:
         raise OptionError(f"--workers {workers}: at least one worker is needed")
+    if job_timeout is not None and not job_timeout > 0:
+        raise OptionError(f"--job-timeout {job_timeout:g}: must be more than 0 seconds")
     jobs = load_manifest(manifest, allow_outside_outputs=allow_outside_outputs)
     tasks, joins, known = plan_work(jobs, chunk, existing)
     outcomes = [JobOutcome() for _ in jobs]
     for index, result in known.items():
         outcomes[index].add(result, attempt=0)
+    count, lowered = local_workers(workers, tasks) if tasks and scheduler is None else (0, None)
+    if lowered is not None and warn is not None:
+        warn(lowered)  # before the progress line is drawn
     display = progress or BatchProgress()
     display.jobs_total = len(jobs)
     display.frames_total = sum(task.frames for task in tasks)
@@ -194,13 +208,12 @@ def run_batch(
         else:
             from skinrender.batch.local import LocalExecutor
 
-            wanted = workers or os.cpu_count() or 1
-            executor = LocalExecutor(min(wanted, len(group_by_model(tasks, wanted))))
+            executor = LocalExecutor(count, job_timeout)
         try:
             with executor:  # on an interruption its workers unwind: their writers remove their temporaries
                 _execute(executor, tasks, joins, retries, outcomes, display)
             # Every worker has exited: what a killed one left half-written, or locked, is nobody's any more.
-            for folder in sorted({parse_target(task.render.output.path).folder for task in tasks}):
+            for folder in sorted({parse_target(item.render.output.path).folder for item in items}):
                 remove_stale_temporaries(folder)
                 remove_stale_locks(folder)
         finally:
@@ -212,6 +225,30 @@ def run_batch(
 
         write_batch_gallery(report, gallery, overwrite=existing == "overwrite")
     return report
+
+
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity, where the system has one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0)) or 1
+    return os.cpu_count() or 1
+
+
+def local_workers(workers: int | None, tasks: list[RenderTask]) -> tuple[int, str | None]:
+    """How many local workers to start for ``tasks``, and the warning when ``workers`` is lowered.
+
+    Each worker holds a GL context and a model, so more workers than cores only compete for them,
+    and more than there are groups of work (:func:`~skinrender.batch.work.group_by_model`) idle.
+    """
+    machine = cores()
+    wanted = workers or machine
+    groups = len(group_by_model(tasks, min(wanted, machine)))
+    count = max(1, min(wanted, machine, groups))
+    if workers is None or count == workers:
+        return count, None
+    cores_text = f"{machine} core" + "s" * (machine != 1)
+    groups_text = f"{groups} job group" + "s" * (groups != 1)
+    return count, f"--workers {workers} lowered to {count} ({cores_text}, {groups_text})"
 
 
 def discard_chunks(joins: dict[int, JoinTask]) -> None:
@@ -243,10 +280,13 @@ def _execute(
             display.frames(event.key, event.done)
             continue
         item = items[event.key]
+        if event.failure in ("crash", "timeout"):
+            # Its worker is gone: what it left half-written or locked is nobody's (a retry rewrites it).
+            folder = parse_target(item.render.output.path).folder
+            remove_stale_temporaries(folder)
+            remove_stale_locks(folder)
         if event.retryable and item.attempt <= retries:
             outcomes[item.job].retried_after.append(f"attempt {item.attempt}: {event.error}")
-            if event.failure == "crash" and isinstance(item, RenderTask):
-                remove_stale_temporaries(parse_target(item.render.output.path).folder)
             items[item.key] = item.retried()
             display.frames(item.key, 0)
             executor.submit([items[item.key]])

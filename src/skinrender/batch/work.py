@@ -11,6 +11,11 @@ from dataclasses import dataclass, replace
 
 from skinrender.job import RenderJob
 
+# The default time a work item may take before it counts as stuck: generous, and growing with its
+# frames so that no long job that used to finish is cut short (a stuck one still ends).
+TIMEOUT_BASE_SECONDS = 600.0
+TIMEOUT_SECONDS_PER_FRAME = 30.0
+
 
 @dataclass(frozen=True)
 class RenderTask:
@@ -80,8 +85,10 @@ class TaskResult:
     """What one work item did: frames rendered and skipped (existing), seconds, or why it failed.
 
     ``failure`` classifies an error: "input" (the job's own bad input or a refused output: the
-    same every time, never retried), "crash" (the worker process died), "memory", "render",
-    "output", "internal" (a bug); None for an unclassified error (retried).
+    same every time, never retried), "timeout" (it ran past its time and its worker was stopped:
+    not retried, a stuck job would only hold the batch up again), "crash" (the worker process
+    died), "memory", "render", "output", "internal" (a bug); None for an unclassified error
+    (retried).
     """
 
     key: int
@@ -94,7 +101,7 @@ class TaskResult:
 
     @property
     def retryable(self) -> bool:
-        return self.error is not None and self.failure != "input"
+        return self.error is not None and self.failure not in ("input", "timeout")
 
 
 @dataclass(frozen=True)
@@ -103,6 +110,15 @@ class FramesDone:
 
     key: int
     done: int
+
+
+def time_allowed(item: WorkItem, job_timeout: float | None) -> float:
+    """Seconds ``item`` may run: ``job_timeout`` (``--job-timeout``) for every job or chunk, else
+    TIMEOUT_BASE_SECONDS plus TIMEOUT_SECONDS_PER_FRAME for each frame it renders or joins."""
+    if job_timeout is not None:
+        return job_timeout
+    frames = item.last - item.first + 1 if isinstance(item, JoinTask) else item.frames
+    return TIMEOUT_BASE_SECONDS + TIMEOUT_SECONDS_PER_FRAME * frames
 
 
 def group_by_model(items: Sequence[WorkItem], workers: int) -> list[list[WorkItem]]:

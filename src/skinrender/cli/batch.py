@@ -19,7 +19,12 @@ HELP = "render the jobs of a manifest"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("manifest", metavar="MANIFEST", help="a .toml or .json batch manifest")
-    parser.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes, at most one per core and per group of jobs of one model (default: one per core)",
+    )
     parser.add_argument(
         "--scheduler", default=None, metavar="tcp://HOST:PORT", help="a running Dask scheduler (default: local workers)"
     )
@@ -31,6 +36,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="split long jobs into chunks of at most this many frames (default: whole jobs)",
     )
     parser.add_argument("--retries", type=int, default=1, help="retries of a failed chunk (default: 1)")
+    parser.add_argument(
+        "--job-timeout",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="fail a job (or chunk) still running after this long, stop its worker and go on; not retried "
+        # batch.work.TIMEOUT_*, written out: importing skinrender.batch here would load it for every command
+        "(default: 600 s plus 30 s per frame)",
+    )
     existing = parser.add_mutually_exclusive_group()
     existing.add_argument("--overwrite", action="store_true", help="replace existing outputs of every job")
     existing.add_argument(
@@ -80,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
         progress=display,
         gallery=args.gallery,
         allow_outside_outputs=args.allow_outside_outputs,
+        job_timeout=args.job_timeout,
+        warn=lambda text: print(f"warning: {text}", file=sys.stderr),
     )
     if args.report:
         write_report(args.report, report.to_json(), args.overwrite)

@@ -1,0 +1,213 @@
+"""A batch supervises its work: stuck jobs time out, worker counts are bounded (issue 20)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fixtures.builders import morph_target, save, two_bone_strip
+from skinrender.batch.run import BatchProgress, JobOutcome, _execute, cores, local_workers
+from skinrender.batch.work import (
+    TIMEOUT_BASE_SECONDS,
+    TIMEOUT_SECONDS_PER_FRAME,
+    JoinTask,
+    TaskResult,
+    time_allowed,
+)
+from skinrender.cli import _parsers
+
+TINY = '[defaults]\nsize = "64x64"\nmsaa = 0\nfps = 10\nframes = 2\n'
+
+
+def cli(args: list[str], cwd: Path, timeout: float, **env: str) -> tuple[int, str, float]:
+    """Run ``skinrender ARGS`` in its own process group; (exit code, stderr, seconds). A run past
+    ``timeout`` is killed with its whole group and fails the test instead of hanging it."""
+    started = time.monotonic()
+    process = subprocess.Popen(
+        [sys.executable, "-m", "skinrender", *args],
+        cwd=cwd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **env},
+        start_new_session=True,
+    )
+    try:
+        _, err = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        pytest.fail(f"skinrender {' '.join(args)} still running after {timeout} s")
+    return process.returncode, err, time.monotonic() - started
+
+
+def running(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie waiting for its parent counts as ended)."""
+    try:
+        with open(f"/proc/{pid}/stat") as file:
+            return file.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.fixture
+def models(tmp_path: Path) -> Path:
+    (tmp_path / "models").mkdir()
+    save(two_bone_strip(), tmp_path / "models", "strip")
+    save(morph_target(), tmp_path / "models", "quad")
+    return tmp_path
+
+
+# --- job timeouts -------------------------------------------------------------------------------
+
+
+@pytest.mark.gl
+def test_a_job_stuck_in_its_encoder_times_out_and_the_batch_goes_on(gl_ctx, models):
+    pids = models / "ffmpeg.pids"
+    fake = models / "ffmpeg"
+    fake.write_text(f'#!/bin/sh\necho $$ >> "{pids}"\nexec sleep 300\n')  # reads no frame, never ends
+    fake.chmod(0o755)
+    (models / "batch.toml").write_text(
+        TINY + '[[job]]\nmodel = "models/strip.glb"\nout = "hang.mp4"\n'
+        '[[job]]\nmodel = "models/strip.glb"\nout = "frames/"\n'
+    )
+    try:
+        # One worker: the PNG job waits in the stuck worker's group and must be handed to its replacement.
+        code, err, seconds = cli(
+            ["batch", "batch.toml", "--job-timeout", "3", "--workers", "1", "--report", "report.json"],
+            models,
+            timeout=90,
+            IMAGEIO_FFMPEG_EXE=str(fake),
+        )
+        started = [int(line) for line in pids.read_text().split()]
+        assert started and not any(running(pid) for pid in started), "the stuck encoder was left running"
+    finally:
+        for pid in [int(line) for line in pids.read_text().split()] if pids.exists() else []:
+            if running(pid):
+                os.kill(pid, signal.SIGKILL)
+    assert code == 1, err
+    assert "batch: 1 of 2 jobs ok, 2 frames" in err
+    failed = [line for line in err.splitlines() if line.startswith("failed:")]
+    assert len(failed) == 1 and "job[0]" in failed[0] and "timed out after 3 s" in failed[0]
+    report = json.loads((models / "report.json").read_text())
+    assert (report["jobs_ok"], report["jobs_failed"]) == (1, 1)
+    stuck, png = report["jobs"]
+    assert "timed out after 3 s" in stuck["error"] and stuck["attempts"] == 1  # not retried
+    assert (png["error"], png["frames"]) == (None, 2)
+    assert sorted(os.listdir(models / "frames")) == ["frame_0000.png", "frame_0001.png"]
+    # no video, no temporary of it, no lock: only what was there and what the batch reported
+    assert sorted(os.listdir(models)) == ["batch.toml", "ffmpeg", "ffmpeg.pids", "frames", "models", "report.json"]
+    assert seconds < 60  # 3 s of timeout, the stop's grace, and workers starting
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="finds a worker's helpers in /proc")
+def test_a_worker_that_ignores_sigterm_is_killed_with_the_helpers_it_started(tmp_path):
+    import multiprocessing
+
+    from skinrender.batch.local import STUCK_GRACE_SECONDS, stop_worker
+
+    pid_file = tmp_path / "helper.pid"
+    # The worker becomes a shell that ignores SIGTERM (as a worker stuck in a driver call does) and
+    # starts a helper in a session of its own (as the video writer starts ffmpeg).
+    script = f"trap '' TERM; setsid sleep 300 & echo $! > {pid_file}; while :; do sleep 1; done"
+    worker = multiprocessing.get_context("spawn").Process(target=os.execv, args=("/bin/sh", ["sh", "-c", script]))
+    worker.start()
+    deadline = time.monotonic() + 30
+    while not (pid_file.exists() and pid_file.read_text().strip()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    helper = int(pid_file.read_text())
+    try:
+        started = time.monotonic()
+        stop_worker(worker)
+        stopped = time.monotonic() - started
+        assert worker.exitcode == -signal.SIGKILL and not running(helper)
+        assert stopped < 2 * STUCK_GRACE_SECONDS + 1
+    finally:
+        for pid in (worker.pid, helper):
+            if pid is not None and running(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+class Scripted:
+    """An executor whose items end as the test says (see test_batch_hostile.py)."""
+
+    workers = 1
+
+    def __init__(self, results):
+        self.results, self.queue, self.submitted = results, [], []
+
+    def submit(self, group):
+        self.queue += group
+        self.submitted += group
+
+    def next_event(self):
+        item = self.queue.pop(0)
+        return self.results[(item.key, item.attempt)]
+
+
+def test_a_timed_out_job_is_not_retried(tmp_path):
+    from skinrender.batch.chunks import plan_work
+    from skinrender.batch.manifest import load_manifest
+
+    save(two_bone_strip(), tmp_path, "strip")
+    (tmp_path / "batch.toml").write_text(TINY + '[[job]]\nmodel = "strip.glb"\nout = "a/"\n')
+    tasks, joins, _ = plan_work(load_manifest(str(tmp_path / "batch.toml")), chunk=None, existing=None)
+    executor = Scripted({(0, 1): TaskResult(0, seconds=3.0, error="timed out after 3 s", failure="timeout")})
+    outcomes = [JobOutcome()]
+    _execute(executor, tasks, joins, 5, outcomes, BatchProgress())
+    assert [(i.key, i.attempt) for i in executor.submitted] == [(0, 1)]
+    assert (outcomes[0].error, outcomes[0].retried_after) == ("timed out after 3 s", [])
+
+
+def test_the_default_time_allowed_grows_with_the_frames():
+    join = JoinTask(key=0, job=0, render=None, frames_pattern="f/%06d.png", first=10, last=109)  # type: ignore[arg-type]
+    assert time_allowed(join, None) == 600 + 30 * 100
+    assert time_allowed(join, 7.5) == 7.5
+    (help_text,) = [a.help for a in _parsers()[1]["batch"]._actions if "--job-timeout" in a.option_strings]
+    assert f"(default: {TIMEOUT_BASE_SECONDS:g} s plus {TIMEOUT_SECONDS_PER_FRAME:g} s per frame)" in help_text
+
+
+# --- worker counts ------------------------------------------------------------------------------
+
+
+def test_workers_are_capped_at_the_cores_and_the_groups_of_work(tmp_path):
+    from skinrender.batch.chunks import plan_work
+    from skinrender.batch.manifest import load_manifest
+
+    save(two_bone_strip(), tmp_path, "strip")
+    save(morph_target(), tmp_path, "quad")
+    (tmp_path / "batch.toml").write_text(
+        TINY + '[[job]]\nmodel = "strip.glb"\nout = "a/"\n[[job]]\nmodel = "quad.glb"\nout = "b/"\n'
+    )
+    tasks, _, _ = plan_work(load_manifest(str(tmp_path / "batch.toml")), chunk=None, existing=None)
+    machine = len(os.sched_getaffinity(0))
+    assert cores() == machine
+    expected = min(machine, 2)  # two models: two groups
+    assert local_workers(1000, tasks) == (
+        expected,
+        f"--workers 1000 lowered to {expected} ({machine} core{'s' * (machine != 1)}, 2 job groups)",
+    )
+    assert local_workers(None, tasks) == (expected, None)  # the default says nothing
+    assert local_workers(1, tasks) == (1, None)
+
+
+@pytest.mark.gl
+def test_a_thousand_workers_are_lowered_with_a_warning_and_the_batch_succeeds(gl_ctx, models):
+    (models / "batch.toml").write_text(
+        TINY + '[[job]]\nmodel = "models/strip.glb"\nout = "a/"\n[[job]]\nmodel = "models/quad.glb"\nout = "b/"\n'
+    )
+    code, err, _ = cli(["batch", "batch.toml", "--workers", "1000"], models, timeout=90)
+    machine = len(os.sched_getaffinity(0))
+    count = min(machine, 2)
+    assert code == 0, err
+    warning = f"warning: --workers 1000 lowered to {count} ({machine} core{'s' * (machine != 1)}, 2 job groups)"
+    assert err.splitlines()[0] == warning
+    assert "batch: 2 of 2 jobs ok, 4 frames" in err
+    assert sorted(os.listdir(models / "a")) == sorted(os.listdir(models / "b")) == ["frame_0000.png", "frame_0001.png"]
