@@ -1,13 +1,17 @@
-"""A batch supervises its work: stuck jobs time out, worker counts are bounded (issue 20)."""
+"""A batch supervises its work: stuck jobs time out, worker counts are bounded, a bad Dask
+address fails within its connect timeout (issue 20)."""
 
 from __future__ import annotations
 
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -174,6 +178,38 @@ def test_the_default_time_allowed_grows_with_the_frames():
     assert f"(default: {TIMEOUT_BASE_SECONDS:g} s plus {TIMEOUT_SECONDS_PER_FRAME:g} s per frame)" in help_text
 
 
+def test_the_dask_runner_fails_a_job_past_its_time_and_the_rest_of_its_task(monkeypatch):
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    from skinrender.batch.dask_runner import DaskExecutor
+    from skinrender.batch.session import WorkerSession
+
+    ran = []
+
+    def execute(self, item, progress=None):
+        ran.append(item.key)
+        if item.key == 0:
+            time.sleep(4)  # stuck, as far as a 1 s timeout is concerned
+        return TaskResult(item.key, frames=2)
+
+    monkeypatch.setattr(WorkerSession, "execute", execute)
+    items = [JoinTask(key=k, job=k, render=None, frames_pattern="", first=0, last=1) for k in range(3)]  # type: ignore[arg-type]
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0") as cluster:
+        with DaskExecutor(cluster.scheduler_address, job_timeout=1.0) as executor:
+            executor.submit(items[:2])
+            executor.submit(items[2:])
+            started = time.monotonic()
+            results = {r.key: r for r in (executor.next_event() for _ in range(3))}
+            waited = time.monotonic() - started
+            time.sleep(max(0.0, started + 5 - time.monotonic()))  # the stuck item returns: would its task go on?
+    assert waited < 3.5  # reported at its timeout, not when the stuck item returned
+    assert results[0].failure == "timeout" and "timed out after 1 s on the Dask cluster" in results[0].error
+    assert results[1].failure == "timeout" and results[1].error.startswith("not run")
+    assert (results[2].error, results[2].frames) == (None, 2)
+    assert sorted(ran) == [0, 2]  # the stuck task ran nothing after its stuck item
+
+
 # --- worker counts ------------------------------------------------------------------------------
 
 
@@ -211,3 +247,94 @@ def test_a_thousand_workers_are_lowered_with_a_warning_and_the_batch_succeeds(gl
     assert err.splitlines()[0] == warning
     assert "batch: 2 of 2 jobs ok, 4 frames" in err
     assert sorted(os.listdir(models / "a")) == sorted(os.listdir(models / "b")) == ["frame_0000.png", "frame_0001.png"]
+
+
+# --- the Dask connection ------------------------------------------------------------------------
+
+
+@contextmanager
+def server(answer: bytes | None):
+    """A TCP server on 127.0.0.1 that accepts and then says nothing (``answer`` None) or sends
+    ``answer`` and then garbage for as long as the peer reads; yields its port."""
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(8)
+    listener.settimeout(0.2)
+    stop = threading.Event()
+    held: list[socket.socket] = []
+
+    def talk(conn: socket.socket) -> None:
+        try:
+            conn.sendall(answer or b"")
+            while answer is not None and not stop.is_set():
+                conn.sendall(b"<html><body>" * 1000)
+        except OSError:
+            pass  # the client gave up
+
+    def serve() -> None:
+        while not stop.is_set():
+            try:
+                conn, _ = listener.accept()
+            except TimeoutError:
+                continue
+            held.append(conn)
+            conn.settimeout(5)
+            threading.Thread(target=talk, args=(conn,), daemon=True).start()
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield listener.getsockname()[1]
+    finally:
+        stop.set()
+        thread.join(5)
+        for conn in held:
+            conn.close()
+        listener.close()
+
+
+@pytest.mark.parametrize(
+    "answer, reason",
+    [(None, "sent nothing"), (b"HTTP/1.1 200 OK\r\nContent-Type: text/html\r\n\r\n", "not as a Dask scheduler does")],
+    ids=["silent", "http"],
+)
+def test_a_scheduler_address_that_is_not_a_scheduler_fails_within_the_connect_timeout(tmp_path, answer, reason):
+    pytest.importorskip("distributed")
+    save(two_bone_strip(), tmp_path, "strip")
+    (tmp_path / "batch.toml").write_text(TINY + '[[job]]\nmodel = "strip.glb"\nout = "a/"\n')
+    with server(answer) as port:
+        address = f"tcp://127.0.0.1:{port}"
+        code, err, seconds = cli(
+            ["batch", "batch.toml", "--scheduler", address],
+            tmp_path,
+            timeout=30,
+            DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s",
+        )
+    assert code == 2
+    (line,) = err.splitlines()  # one line, no traceback
+    assert line.startswith(f"error: cannot connect to the Dask scheduler at {address} within 2 s: ")
+    assert reason in line
+    assert seconds < 2 + 8  # the timeout, the slack, and starting Python with dask
+    assert not (tmp_path / "a").exists()
+
+
+def test_a_refused_connection_is_retried_until_the_connect_timeout_then_named(tmp_path):
+    pytest.importorskip("distributed")
+    save(two_bone_strip(), tmp_path, "strip")
+    (tmp_path / "batch.toml").write_text(TINY + '[[job]]\nmodel = "strip.glb"\nout = "a/"\n')
+    closed = socket.socket()
+    closed.bind(("127.0.0.1", 0))
+    port = closed.getsockname()[1]
+    closed.close()  # nothing listens there now
+    address = f"tcp://127.0.0.1:{port}"
+    code, err, seconds = cli(
+        ["batch", "batch.toml", "--scheduler", address],
+        tmp_path,
+        timeout=30,
+        DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s",
+    )
+    assert code == 2
+    assert err.splitlines() == [
+        f"error: cannot connect to the Dask scheduler at {address} within 2 s: connection refused (is the scheduler running?)"
+    ]
+    assert 1.5 < seconds < 2 + 8  # a scheduler that is starting gets the whole timeout

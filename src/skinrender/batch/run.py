@@ -204,7 +204,7 @@ def run_batch(
         if scheduler is not None:
             from skinrender.batch.dask_runner import DaskExecutor
 
-            executor = DaskExecutor(scheduler)
+            executor = DaskExecutor(scheduler, job_timeout)
         else:
             from skinrender.batch.local import LocalExecutor
 
