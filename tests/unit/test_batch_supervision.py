@@ -115,7 +115,7 @@ def test_a_job_stuck_in_its_encoder_times_out_and_the_batch_goes_on(gl_ctx, mode
 def test_a_worker_that_ignores_sigterm_is_killed_with_the_helpers_it_started(tmp_path):
     import multiprocessing
 
-    from skinrender.batch.local import STUCK_GRACE_SECONDS, stop_worker
+    from skinrender.batch.local import STUCK_GRACE_SECONDS, stop_workers
 
     pid_file = tmp_path / "helper.pid"
     # The worker becomes a shell that ignores SIGTERM (as a worker stuck in a driver call does) and
@@ -129,7 +129,7 @@ def test_a_worker_that_ignores_sigterm_is_killed_with_the_helpers_it_started(tmp
     helper = int(pid_file.read_text())
     try:
         started = time.monotonic()
-        stop_worker(worker)
+        stop_workers([worker])
         stopped = time.monotonic() - started
         assert worker.exitcode == -signal.SIGKILL and not running(helper)
         assert stopped < 2 * STUCK_GRACE_SECONDS + 1

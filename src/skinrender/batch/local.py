@@ -15,7 +15,6 @@ are then nobody's (:func:`skinrender.atomic.remove_stale_temporaries`).
 
 from __future__ import annotations
 
-import functools
 import multiprocessing
 import queue
 import signal
@@ -113,16 +112,14 @@ class LocalExecutor:
         return self._ready.popleft()
 
     def close(self, wait: bool = True) -> None:
-        """Stop the workers: let them finish (``wait``) or terminate them at once."""
+        """Stop the workers: let them finish (``wait``) or terminate them at once, in bounded time
+        either way (a worker stuck in a driver call or on a hung encoder is killed)."""
         if wait:
             for _ in self._processes:
                 self._todo.put(None)
-        for process in self._processes.values():
-            if wait:
+            for process in self._processes.values():
                 process.join(STOP_SECONDS)
-            if process.is_alive():
-                process.terminate()
-                process.join()
+        stop_workers([process for process in self._processes.values() if process.is_alive()], grace=STOP_SECONDS)
         self._processes.clear()
         for q in (self._todo, self._events):
             q.close()
@@ -154,8 +151,7 @@ class LocalExecutor:
         for worker, (key, deadline, seconds) in list(self._running.items()):
             if now < deadline:
                 continue
-            process = self._processes.pop(worker)
-            stop_worker(process, functools.partial(self._join, process))
+            stop_workers([self._processes.pop(worker)], join=self._join)
             del self._running[worker]
             waiting = sorted(self._held.pop(worker, set()) - {key})
             self._ready.append(
@@ -182,26 +178,39 @@ class LocalExecutor:
                 pass
 
 
-def stop_worker(process: multiprocessing.process.BaseProcess, join: Callable[[float], None] | None = None) -> None:
-    """Stop a stuck worker and whatever it started, in bounded time; ``join(seconds)`` waits for
-    it to end (default: ``process.join``).
+def stop_workers(
+    processes: list[multiprocessing.process.BaseProcess],
+    grace: float = STUCK_GRACE_SECONDS,
+    join: Callable[[multiprocessing.process.BaseProcess, float], None] | None = None,
+) -> None:
+    """Stop worker processes and whatever they started, in bounded time (about 2 x ``grace``);
+    ``join(process, seconds)`` waits for one to end (default: ``process.join(seconds)``).
 
-    SIGTERM first, so that it unwinds like an interrupted render (its writers remove their
-    temporaries); one that waits for a hung encoder gets unstuck when the encoder is killed, and
-    one stuck inside a driver call, where no signal handler runs, is killed.
+    SIGTERM first, so that each unwinds like an interrupted render (its writers finish or remove
+    what they hold); one still waiting for its encoder after ``grace`` gets unstuck when the
+    encoder is killed, and one stuck inside a driver call, where no signal handler runs, is
+    killed after ``grace`` more.
     """
-    join = join or process.join
-    helpers = descendants(process.pid) if process.pid is not None else []
-    process.terminate()
-    join(STUCK_GRACE_SECONDS)
-    if process.is_alive() and process.pid is not None:
-        helpers += descendants(process.pid)
+    join = join or (lambda process, seconds: process.join(seconds))
+
+    def wait_all() -> None:
+        deadline = time.monotonic() + grace
+        for process in processes:
+            join(process, max(0.0, deadline - time.monotonic()))
+
+    helpers = [helper for process in processes if process.pid is not None for helper in descendants(process.pid)]
+    for process in processes:
+        process.terminate()
+    wait_all()
+    if stuck := [process for process in processes if process.is_alive() and process.pid is not None]:
+        helpers += [helper for process in stuck if process.pid is not None for helper in descendants(process.pid)]
         kill(helpers)
-        join(STUCK_GRACE_SECONDS)
-    if process.is_alive():
-        process.kill()
-    process.join()
-    kill(helpers)  # what it could not stop itself: orphans now, found by the list taken before
+        wait_all()
+    for process in processes:
+        if process.is_alive():
+            process.kill()
+        process.join()
+    kill(helpers)  # what they could not stop themselves: orphans now, found by the lists taken before
 
 
 def exit_description(code: int | None) -> str:
