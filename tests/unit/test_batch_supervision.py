@@ -1,9 +1,9 @@
 """A batch supervises its work: stuck jobs time out, worker counts are bounded, a bad Dask
-address fails within its connect timeout (issue 20)."""
+address fails within its connect timeout (issue 20). The end-to-end batches with GL workers are in
+tests/gl/test_batch_supervised.py."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -61,54 +61,7 @@ def running(pid: int) -> bool:
         return False
 
 
-@pytest.fixture
-def models(tmp_path: Path) -> Path:
-    (tmp_path / "models").mkdir()
-    save(two_bone_strip(), tmp_path / "models", "strip")
-    save(morph_target(), tmp_path / "models", "quad")
-    return tmp_path
-
-
 # --- job timeouts -------------------------------------------------------------------------------
-
-
-@pytest.mark.gl
-def test_a_job_stuck_in_its_encoder_times_out_and_the_batch_goes_on(gl_ctx, models):
-    pids = models / "ffmpeg.pids"
-    fake = models / "ffmpeg"
-    fake.write_text(f'#!/bin/sh\necho $$ >> "{pids}"\nexec sleep 300\n')  # reads no frame, never ends
-    fake.chmod(0o755)
-    (models / "batch.toml").write_text(
-        TINY + '[[job]]\nmodel = "models/strip.glb"\nout = "hang.mp4"\n'
-        '[[job]]\nmodel = "models/strip.glb"\nout = "frames/"\n'
-    )
-    try:
-        # One worker: the PNG job waits in the stuck worker's group and must be handed to its replacement.
-        code, err, seconds = cli(
-            ["batch", "batch.toml", "--job-timeout", "3", "--workers", "1", "--report", "report.json"],
-            models,
-            timeout=90,
-            IMAGEIO_FFMPEG_EXE=str(fake),
-        )
-        started = [int(line) for line in pids.read_text().split()]
-        assert started and not any(running(pid) for pid in started), "the stuck encoder was left running"
-    finally:
-        for pid in [int(line) for line in pids.read_text().split()] if pids.exists() else []:
-            if running(pid):
-                os.kill(pid, signal.SIGKILL)
-    assert code == 1, err
-    assert "batch: 1 of 2 jobs ok, 2 frames" in err
-    failed = [line for line in err.splitlines() if line.startswith("failed:")]
-    assert len(failed) == 1 and "job[0]" in failed[0] and "timed out after 3 s" in failed[0]
-    report = json.loads((models / "report.json").read_text())
-    assert (report["jobs_ok"], report["jobs_failed"]) == (1, 1)
-    stuck, png = report["jobs"]
-    assert "timed out after 3 s" in stuck["error"] and stuck["attempts"] == 1  # not retried
-    assert (png["error"], png["frames"]) == (None, 2)
-    assert sorted(os.listdir(models / "frames")) == ["frame_0000.png", "frame_0001.png"]
-    # no video, no temporary of it, no lock: only what was there and what the batch reported
-    assert sorted(os.listdir(models)) == ["batch.toml", "ffmpeg", "ffmpeg.pids", "frames", "models", "report.json"]
-    assert seconds < 60  # 3 s of timeout, the stop's grace, and workers starting
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="finds a worker's helpers in /proc")
@@ -234,21 +187,6 @@ def test_workers_are_capped_at_the_cores_and_the_groups_of_work(tmp_path):
     assert local_workers(1, tasks) == (1, None)
 
 
-@pytest.mark.gl
-def test_a_thousand_workers_are_lowered_with_a_warning_and_the_batch_succeeds(gl_ctx, models):
-    (models / "batch.toml").write_text(
-        TINY + '[[job]]\nmodel = "models/strip.glb"\nout = "a/"\n[[job]]\nmodel = "models/quad.glb"\nout = "b/"\n'
-    )
-    code, err, _ = cli(["batch", "batch.toml", "--workers", "1000"], models, timeout=90)
-    machine = len(os.sched_getaffinity(0))
-    count = min(machine, 2)
-    assert code == 0, err
-    warning = f"warning: --workers 1000 lowered to {count} ({machine} core{'s' * (machine != 1)}, 2 job groups)"
-    assert err.splitlines()[0] == warning
-    assert "batch: 2 of 2 jobs ok, 4 frames" in err
-    assert sorted(os.listdir(models / "a")) == sorted(os.listdir(models / "b")) == ["frame_0000.png", "frame_0001.png"]
-
-
 # --- the Dask connection ------------------------------------------------------------------------
 
 
@@ -338,3 +276,14 @@ def test_a_refused_connection_is_retried_until_the_connect_timeout_then_named(tm
         f"error: cannot connect to the Dask scheduler at {address} within 2 s: connection refused (is the scheduler running?)"
     ]
     assert 1.5 < seconds < 2 + 8  # a scheduler that is starting gets the whole timeout
+
+
+@pytest.mark.parametrize("seconds", [0, -1, float("nan")])
+def test_a_job_timeout_must_be_a_positive_number_of_seconds(tmp_path, seconds):
+    from skinrender.batch import run_batch
+    from skinrender.errors import OptionError
+
+    (tmp_path / "batch.toml").write_text(TINY + '[[job]]\nout = "a/"\n')
+    with pytest.raises(OptionError, match="--job-timeout .*: must be more than 0 seconds"):
+        run_batch(str(tmp_path / "batch.toml"), job_timeout=seconds)
+    assert not (tmp_path / "a").exists()
