@@ -31,6 +31,7 @@ first is published.
 from __future__ import annotations
 
 import errno
+import fcntl
 import hashlib
 import json
 import os
@@ -208,6 +209,18 @@ def sync_folder_fd(folder_fd: int) -> None:
         pass  # some filesystems cannot sync a directory; the data itself was synced
 
 
+def _above_standard_streams(fd: int) -> int:
+    """``fd``, moved to 3 or above. In a process started with a standard descriptor closed, a new
+    file gets 0, 1 or 2, and an encoder handed it with ``pass_fds`` would take it for its stdin or
+    stderr and write its log into the output."""
+    if fd > 2:
+        return fd
+    try:
+        return fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 3)
+    finally:
+        os.close(fd)
+
+
 def _exists(name: str, dir_fd: int | None) -> bool:
     """``os.path.lexists`` relative to ``dir_fd``."""
     try:
@@ -263,11 +276,12 @@ class TemporaryOutput:
             temporary = temporary_name(name)
             self._temporary = temporary if dir_fd is not None else os.path.join(folder, temporary)
             try:
-                self.fd: int | None = os.open(self._temporary, _CREATE_FLAGS, 0o666, dir_fd=dir_fd)
+                fd = os.open(self._temporary, _CREATE_FLAGS, 0o666, dir_fd=dir_fd)
             except FileExistsError:
                 continue  # 64 random bits collided, or someone planted the name: draw again
             except OSError as exc:
                 raise OutputError(describe_os_error(exc, self.path)) from exc
+            self.fd: int | None = _above_standard_streams(fd)
             self.temporary = os.path.join(folder, temporary)
             self._named = True  # the temporary still has its name (not yet published or removed)
             return

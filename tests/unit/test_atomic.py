@@ -150,3 +150,19 @@ def test_ffmpeg_writes_through_its_descriptor_never_a_planted_name(tmp_path):
     assert victim.read_bytes() == b"precious"
     assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "clip.mp4"))[0] == 3  # a whole, playable video
     assert sorted(os.listdir(tmp_path)) == sorted([f".clip.mp4.{os.getpid()}.part", "clip.mp4", "victim.txt"])
+
+
+def test_a_temporary_never_takes_a_standard_descriptor_even_when_one_is_closed(tmp_path):
+    # A library caller (not the CLI, which reopens them) may run with fd 1 closed: the temporary
+    # would then be fd 1, and ffmpeg, handed it with pass_fds, would take it for its stdout.
+    import subprocess
+    import sys
+
+    code = (
+        "import os, sys; from skinrender.atomic import TemporaryOutput; os.close(1); "
+        f"tmp = TemporaryOutput({str(tmp_path / 'out.bin')!r}); "
+        "sys.stderr.write(str(tmp.fd)); tmp.discard()"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    assert int(result.stderr) > 2
+    assert os.listdir(tmp_path) == []
