@@ -90,6 +90,7 @@ class OutputSpec:
     exr_float: bool = False
     exr_depth: bool = False
     pad: bool = False  # pad odd sizes for video instead of refusing
+    first_number: int = _default("first_number")  # the number of frame 0 on disk (image sequences)
     existing: ExistingPolicy = "refuse"  # neither --overwrite nor --skip-existing
 
 

@@ -374,6 +374,16 @@ OPTIONS: tuple[Option, ...] = (
         metavar="PATH",
     ),
     Option(
+        "first_number",
+        "output.first_number",
+        "output",
+        "image sequences: the number in frame 0's file name; frame i is written as N + i "
+        "(--frame-range still counts from 0; 1001 is the film convention)",
+        integer(0, 2**62),
+        default=0,
+        metavar="N",
+    ),
+    Option(
         "overwrite",
         "output.existing",
         "output",

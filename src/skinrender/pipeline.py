@@ -140,7 +140,7 @@ def run(
                     spec=job.output,
                     frames=span,
                     count=len(todo),
-                    exr_header=prepared.exr_header,
+                    exr_header=lambda index: prepared.exr_header(index, number=target.number(index)),
                 )
             )
             if device is None:
@@ -184,7 +184,7 @@ def _interrupted(target: Target, writer: FrameWriter | None, total: int) -> str:
 
 def output_target(job: RenderJob, plan: FramePlan) -> Target:
     """Where ``job``'s frames go; OptionError for a video of a frame list (a video cannot skip frames)."""
-    target = parse_target(job.output.path, frame_count=plan.total)
+    target = parse_target(job.output.path, frame_count=plan.total, first_number=job.output.first_number)
     if target.kind == "video" and isinstance(plan.indices, FrameList):
         raise OptionError(
             f"a video needs one run of consecutive frames; {target.path} cannot skip frames "
@@ -251,13 +251,18 @@ class PreparedJob:
         turns = turntable_turns(self.camera.spec, np.asarray(indices), self.plan.total, self.plan.step)
         return self.camera.views(turns).astype(np.float32)
 
-    def exr_header(self, index: int) -> dict:
-        """The EXR header attributes of frame ``index``: its camera, time and provenance."""
+    def exr_header(self, index: int, number: int | None = None) -> dict:
+        """The EXR header attributes of frame ``index``: its camera, time and provenance.
+
+        ``frame`` is ``number``, the frame's number on disk (``--first-number`` shifts it, so the
+        header matches the file name, as compositors expect); None: ``index``. ``frameTime`` is
+        always frame ``index``'s time in the render.
+        """
         return camera_header(
             self.views([index])[0],
             self.projection,
             fps=fps_fraction(self.plan.fps),
-            frame=index,
+            frame=index if number is None else number,
             time=float(self.plan.time_of(np.asarray(index))),
             model=self.model,
             software=f"skinrender {__version__}",

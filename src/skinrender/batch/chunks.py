@@ -92,7 +92,7 @@ def plan_work(
         policy = existing or render.output.existing
         render = replace(render, output=replace(render.output, existing=policy))
         ranges = chunk_spans(job.frames, chunk)
-        target = parse_target(render.output.path, frame_count=job.total)
+        target = parse_target(render.output.path, frame_count=job.total, first_number=render.output.first_number)
         pattern = None
         if target.kind == "video" and len(ranges) > 1:
             if os.path.exists(target.path) and policy == "skip" and video_is_complete(target.path, job.frame_count):

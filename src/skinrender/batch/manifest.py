@@ -263,8 +263,8 @@ def _expand(values: dict, folder: str, prefix: str, models: _LastModel) -> list[
         raise OptionError(f"{where}: key 'out': expected a string, got {out!r}")
     _check_placeholders(out, where, has_anim="timeline" not in values)
     try:
-        parse_target(out)
         template = RenderJob.from_options({k: v for k, v in values.items() if k not in JOB_KEYS})
+        parse_target(out, first_number=template.output.first_number)
     except OptionError as exc:
         raise OptionError(f"{where}: {exc.spelled('key')}") from None
     timeline = values.get("timeline")
@@ -299,7 +299,7 @@ def _planned(label: str, asset, render: RenderJob, shown: str | None, templated:
         )
         length = sequence_length(render.time, render.camera, timeline_length(asset, timeline))
         plan = plan_frames(render.time, length, max_frames=render.limits.max_frames)
-        target = parse_target(render.output.path, frame_count=plan.total)
+        target = parse_target(render.output.path, frame_count=plan.total, first_number=render.output.first_number)
         if target.kind == "video":
             check_video_size(target.format, render.image.width, render.image.height, render.output.pad)
     except InputError as exc:

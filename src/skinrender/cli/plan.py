@@ -13,7 +13,7 @@ from skinrender.timing import FrameList
 
 def describe_plan(name: str, plays: str | None, job: RenderJob, frames: Sequence[int], total: int) -> dict:
     """One job's plan as a dict: what it plays, which frames of how many, at which rate and size, into what."""
-    target = parse_target(job.output.path, frame_count=total)
+    target = parse_target(job.output.path, frame_count=total, first_number=job.output.first_number)
     runs = frames.ranges if isinstance(frames, FrameList) else [frames] if len(frames) else []
     plan: dict[str, Any] = {
         "job": name,

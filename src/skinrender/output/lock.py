@@ -5,7 +5,9 @@ holds ``.skinrender-<key>.<frames>.lock`` beside its output, created with ``O_EX
 processes cannot both create it) and holding the writer's pid and host. The key is a hash of the
 output's canonical name, so ``a/%04d.png`` and ``a/####.png`` take the same lock; ``<frames>`` is
 ``first-last`` (or ``all``), so the chunks of one batch job, which write disjoint frame ranges of
-one sequence, do not exclude each other while overlapping ranges do.
+one sequence, do not exclude each other while overlapping ranges do. The range is in the numbers
+the files have on disk (``--first-number`` shifts them), so two runs that number their frames
+differently still exclude each other exactly where they would write the same files.
 
 The lock's content is written to a temporary beside it first and hard-linked to the lock's
 name (which, like ``O_EXCL``, fails when the name exists), so a lock never exists without its
@@ -173,22 +175,23 @@ class OutputLock:
     Parameters
     ----------
     target : the output
-    frames : (first, last) frame numbers this run writes, or None for the whole output
+    frames : (first, last) frames of the render this run writes, or None for the whole output;
+        locked as the numbers their files have (:meth:`Target.number`), which ``self.frames`` holds
     """
 
     def __init__(self, target: Target, frames: tuple[int, int] | None = None) -> None:
         self.target = target
-        self.frames = frames
+        self.frames = None if frames is None else (target.number(frames[0]), target.number(frames[1]))
         self.folder = target.folder
         digest = hashlib.sha256(output_key(target).encode("utf-8", "surrogateescape")).hexdigest()[:16]
         self._stem = f"{LOCK_PREFIX}{digest}."
-        span = "all" if frames is None else f"{frames[0]}-{frames[1]}"
+        span = "all" if self.frames is None else f"{self.frames[0]}-{self.frames[1]}"
         self.path = os.path.join(self.folder, f"{self._stem}{span}{LOCK_SUFFIX}")
         self._identity = {
             "pid": os.getpid(),
             "host": socket.gethostname(),
             "output": target.path,
-            "frames": None if frames is None else list(frames),
+            "frames": None if self.frames is None else list(self.frames),
         }
         self._inode: tuple[int, int] | None = None
         self._create()

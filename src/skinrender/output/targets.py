@@ -18,8 +18,11 @@ literal ``%`` and ``%#`` a literal ``#`` (``shot%#1_####.png`` writes ``shot#1_0
 ``100%%_%02d.png`` writes ``100%_00.png``); a ``%`` before anything else is itself. One pattern
 at most per name.
 
-Frame numbers in file names are the frame's index in the whole render (``--frame-range 10-19``
-writes ``frame_0010.png`` to ``frame_0019.png``).
+Frame numbers in file names are the frame's index in the whole render plus ``first_number``
+(``--first-number``, 0 by default): ``--frame-range 10-19`` writes ``frame_0010.png`` to
+``frame_0019.png``, and with ``--first-number 1001`` ``frame_1011.png`` to ``frame_1020.png``
+(the film convention). A number wider than the pattern's padding keeps all its digits. Frame
+ranges, locks and resuming all count render frames from 0; only the names are shifted.
 """
 
 from __future__ import annotations
@@ -51,11 +54,15 @@ class Target:
     format : "png", "exr", "mp4", "webm", "gif" or "mov"
     path : str
         The video file, or a display form of the sequence (``frames/frame_%04d.png``).
+    first : int
+        The number frame 0 has on disk (``--first-number``): in file names and EXR headers; 0
+        for a video.
     """
 
     kind: str
     format: str
     path: str
+    first: int = 0
     _prefix: str = ""
     _suffix: str = ""
     _digits: int = 0  # zero-pad width of the frame number; 0 = no padding
@@ -66,13 +73,17 @@ class Target:
         """The directory the output files go in (``"."`` for the current one)."""
         return os.path.dirname(self.path) or "."
 
+    def number(self, index: int) -> int:
+        """The number frame ``index`` of the render has on disk (its file name, its EXR header)."""
+        return self.first + index
+
     def frame_path(self, index: int) -> str:
         """The file of frame ``index`` of an image sequence."""
         if self.kind != "images":
             raise ValueError(f"{self.path} is a video; it has no per-frame files")
         if self._single:
             return self.path
-        return f"{self._prefix}{index:0{max(self._digits, 1)}d}{self._suffix}"
+        return f"{self._prefix}{self.number(index):0{max(self._digits, 1)}d}{self._suffix}"
 
 
 def _unknown_format(path: str, ext: str) -> OptionError:
@@ -109,7 +120,7 @@ def _image_name(path: str, name: str) -> tuple[str, list[tuple[int, int, int]]]:
     return "".join(literal), patterns
 
 
-def parse_target(path: str, frame_count: int | None = None) -> Target:
+def parse_target(path: str, frame_count: int | None = None, first_number: int = 0) -> Target:
     """Parse an ``--out`` value (rules in the module docstring).
 
     Parameters
@@ -119,22 +130,33 @@ def parse_target(path: str, frame_count: int | None = None) -> Target:
     frame_count : int, optional
         Frames in the whole render. Only decides whether a plain ``out.png`` is one image
         (``1``) or a numbered sequence (anything else, also when unknown).
+    first_number : int
+        The number of frame 0 on disk (``OutputSpec.first_number``): in file names, and in EXR
+        headers (a single image's name has no number).
 
     Raises
     ------
     OptionError
-        Unknown extension, or more than one pattern in an image file name.
+        Unknown extension, more than one pattern in an image file name, or a ``first_number``
+        other than 0 for a video (which has no frame files to number).
     """
     if not path:
         raise OptionError("--out is empty; give a folder, an image pattern or a video file")
     name = os.path.basename(path)
     if name == "" or os.path.isdir(path):
-        return parse_target(os.path.join(path, DEFAULT_FRAME_NAME))
+        return parse_target(os.path.join(path, DEFAULT_FRAME_NAME), first_number=first_number)
     stem, dot_ext = os.path.splitext(name)
     ext = dot_ext[1:].lower()
     if not dot_ext:
-        return parse_target(os.path.join(path, DEFAULT_FRAME_NAME))
+        return parse_target(os.path.join(path, DEFAULT_FRAME_NAME), first_number=first_number)
     if ext in VIDEO_FORMATS:
+        if first_number:
+            raise OptionError(
+                f"applies only to image sequences; {path} is a video, which has no numbered frame files "
+                "(leave it out, or set it to 0)",
+                option="first_number",
+                value=first_number,
+            )
         return Target("video", ext, path)
     if ext not in IMAGE_FORMATS:
         raise _unknown_format(path, dot_ext)
@@ -142,13 +164,21 @@ def parse_target(path: str, frame_count: int | None = None) -> Target:
     literal, patterns = _image_name(path, name)
     if patterns:
         start, end, digits = patterns[0]
-        return Target("images", ext, path, _prefix=folder + literal[:start], _suffix=literal[end:], _digits=digits)
+        return Target(
+            "images",
+            ext,
+            path,
+            first=first_number,
+            _prefix=folder + literal[:start],
+            _suffix=literal[end:],
+            _digits=digits,
+        )
     if frame_count == 1:
-        return Target("images", ext, folder + literal, _single=True)
+        return Target("images", ext, folder + literal, first=first_number, _single=True)
     stem = literal[: len(literal) - len(dot_ext)]
     # Shown as a pattern: out.png of many frames is out_%04d.png.
     shown = folder + stem.replace("%", "%%").replace("#", "%#") + "_%04d" + dot_ext
-    return Target("images", ext, shown, _prefix=f"{folder}{stem}_", _suffix=dot_ext, _digits=4)
+    return Target("images", ext, shown, first=first_number, _prefix=f"{folder}{stem}_", _suffix=dot_ext, _digits=4)
 
 
 def plan_outputs(target: Target, frame_indices: Sequence[int], policy: str) -> Collection[int]:
@@ -217,7 +247,7 @@ def _existing_frames(target: Target, frames: Sequence[int], present: set[str]) -
     for name in present:
         digits = name[len(head) : len(name) - len(tail)]
         if name.startswith(head) and name.endswith(tail) and digits.isdigit():
-            index = int(digits)
+            index = int(digits) - target.first
             if index in frames and os.path.basename(target.frame_path(index)) == name:
                 found.append(index)
     return sorted(found)

@@ -39,7 +39,8 @@ def render_settings(render: object, prefix: str = "") -> dict[str, str]:
 
 def _files(job: Any) -> tuple[str, ...]:
     """The files a job wrote: its video, or the frames of its range that exist."""
-    target = parse_target(job.render.output.path, frame_count=job.total or None)
+    output = job.render.output
+    target = parse_target(output.path, frame_count=job.total or None, first_number=output.first_number)
     if target.kind == "video":
         return (target.path,) if os.path.isfile(target.path) else ()
     frames = (target.frame_path(index) for index in range(job.first, job.last + 1))
