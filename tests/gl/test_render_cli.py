@@ -68,6 +68,18 @@ def test_frame_name_patterns(gl_ctx, tmp_path, pattern, expected):
     assert files(tmp_path) == expected
 
 
+def test_first_number_shifts_only_the_file_names(gl_ctx, tmp_path):
+    frames = ["--frames", "3", "--shade", "unlit", "--size", "64x64"]
+    assert render(*frames, "--first-number", "1001", "--out", str(tmp_path / "shot" / "####.png")) == 0
+    assert render(*frames, "--out", str(tmp_path / "plain" / "####.png")) == 0
+    assert files(tmp_path / "shot") == ["1001.png", "1002.png", "1003.png"]
+    for i in range(3):  # frame i of the render, whatever its number
+        shifted, plain = read_png(tmp_path / "shot" / f"{1001 + i}.png"), read_png(tmp_path / "plain" / f"{i:04d}.png")
+        assert shifted.shape == (64, 64, 3)
+        np.testing.assert_array_equal(shifted, plain)
+    assert not np.array_equal(read_png(tmp_path / "shot" / "1001.png"), read_png(tmp_path / "shot" / "1002.png"))
+
+
 def test_the_summary_names_the_files_written(gl_ctx, tmp_path, capsys):
     # Many frames to out.png become out_0000.png, ...: the closing line says so, not "out.png".
     assert (

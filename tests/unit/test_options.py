@@ -28,6 +28,7 @@ SAMPLES = {
     "root_motion": ("in-place", "in-place"),
     "root_joint": ("Body", "Body"),
     "out": ("video.mp4", "video.mp4"),
+    "first_number": ("1001", 1001),
     "overwrite": (None, True),
     "skip_existing": (None, True),
     "fps": ("24000/1001", "24000/1001"),
