@@ -54,9 +54,15 @@ _UNSET = object()  # OptionError without a value (`None` can be the value given)
 
 
 class SkinrenderError(Exception):
-    """Base of every error skinrender raises on purpose."""
+    """Base of every error skinrender raises on purpose.
+
+    ``frames_published`` is what a render that failed had already published (whole frames of an
+    image sequence stay on disk): set by :func:`skinrender.pipeline.run`, so a batch counts what
+    is there, not 0.
+    """
 
     exit_code = 1
+    frames_published = 0
 
 
 class InputError(SkinrenderError):

@@ -23,7 +23,7 @@ from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset
 from skinrender.camera import Camera, place_camera, turntable_turns
 from skinrender.colour import parse_colour
-from skinrender.errors import Interrupted, OptionError
+from skinrender.errors import Interrupted, OptionError, SkinrenderError
 from skinrender.facing import front_vector
 from skinrender.job import RenderJob
 from skinrender.limits import chunk_frames
@@ -161,6 +161,9 @@ def run(
     except KeyboardInterrupt:
         # the writer has already kept every whole frame (and closed a video so that it plays)
         raise Interrupted(_interrupted(target, writer, len(todo))) from None
+    except SkinrenderError as exc:
+        exc.frames_published = 0 if writer is None else writer.published
+        raise
     # What was published, not what was sent: a frame whose finished file appeared meanwhile was kept.
     report.frames, report.skipped = writer.published, report.skipped + writer.kept
     report.stages["sample"] = prepared.sample_seconds

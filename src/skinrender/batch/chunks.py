@@ -95,7 +95,14 @@ def plan_work(
         target = parse_target(render.output.path, frame_count=job.total, first_number=render.output.first_number)
         pattern = None
         if target.kind == "video" and len(ranges) > 1:
-            if os.path.exists(target.path) and policy == "skip" and video_is_complete(target.path, job.frame_count):
+            try:
+                complete = (
+                    os.path.exists(target.path) and policy == "skip" and video_is_complete(target.path, job.frame_count)
+                )
+            except InputFileError as exc:  # a FIFO or a device at the video's name: this job's fault alone
+                known[index] = TaskResult(key=-1, error=str(exc), failure="input")
+                continue
+            if complete:
                 known[index] = TaskResult(key=-1, skipped=job.frame_count)
                 continue
             if os.path.exists(target.path) and policy == "refuse":
@@ -165,7 +172,8 @@ def join_video(task: JoinTask) -> TaskResult:
             writer.write(index, _chunk_frame(video.path, frames.frame_path(index), render))
         writer.close()
     shutil.rmtree(frames.folder, ignore_errors=True)
-    return TaskResult(key=task.key, seconds=time.perf_counter() - started)
+    seconds = time.perf_counter() - started
+    return TaskResult(key=task.key, frames=writer.published, skipped=writer.kept, seconds=seconds)
 
 
 def _chunk_frame(video: str, path: str, render: RenderJob) -> np.ndarray:

@@ -32,10 +32,13 @@ class JobOutcome:
     warnings: tuple[str, ...] = ()  # what the loader repaired in the job's model (once, not per chunk)
     retried_after: list[str] = field(default_factory=list)  # the failures that were retried
 
-    def add(self, result: TaskResult, attempt: int) -> None:
+    def add(self, result: TaskResult, attempt: int, output: bool = True) -> None:
+        """Count ``result``; its frames only when they went to the job's ``output`` (a chunk of a
+        video writes hidden frames: the join's result counts what the video holds)."""
         self.warnings += tuple(w for w in result.warnings if w not in self.warnings)
-        self.frames += result.frames
-        self.skipped += result.skipped
+        if output:
+            self.frames += result.frames
+            self.skipped += result.skipped
         self.seconds += result.seconds
         self.attempts = max(self.attempts, attempt)
         if result.error is not None and self.error is None:
@@ -68,7 +71,8 @@ class BatchReport:
                     "job": job.source,
                     "model": job.model,
                     "anim": job.anim,
-                    "outputs": [] if job.output is None else [job.output],
+                    # a job that failed before any frame reached its output has none
+                    "outputs": [job.output] if job.output and (outcome.frames or outcome.skipped) else [],
                     "frames": outcome.frames,
                     "skipped": outcome.skipped,
                     "seconds": round(outcome.seconds, 4),
@@ -293,7 +297,7 @@ def _execute(
             continue
         outstanding -= 1
         outcome = outcomes[item.job]
-        outcome.add(event, item.attempt)
+        outcome.add(event, item.attempt, output=not (isinstance(item, RenderTask) and item.job in joins))
         left[item.job] -= 1
         if isinstance(item, RenderTask):
             display.frames(item.key, event.frames + event.skipped)

@@ -80,7 +80,8 @@ class WorkerSession:
             if isinstance(exc, RenderError):
                 self._release_device()  # the driver may be in a bad state: start the next task afresh
             failure = "input" if isinstance(exc, InputError) else "output" if isinstance(exc, OutputError) else "render"
-            return TaskResult(item.key, seconds=time.perf_counter() - started, error=str(exc), failure=failure)
+            seconds = time.perf_counter() - started
+            return TaskResult(item.key, frames=exc.frames_published, seconds=seconds, error=str(exc), failure=failure)
         except MemoryError:
             self._asset = self._draw_list = self._model_key = None  # free what can be freed before the next task
             self._release_device()
