@@ -15,13 +15,21 @@ from collections.abc import Sequence
 from typing import Any
 
 from skinrender import __version__
-from skinrender.cli import batch, diff, info, pose, render, sheet
+from skinrender.cli import batch, completion, diff, info, pose, render, sheet
 from skinrender.cli.streams import guarded_streams, open_closed_descriptors, printable_lines
 from skinrender.errors import OptionError, SkinrenderError
 
 __all__ = ["build_parser", "main", "parse_arguments"]
 
-COMMANDS = {"render": render, "info": info, "pose": pose, "diff": diff, "batch": batch, "sheet": sheet}
+COMMANDS = {
+    "render": render,
+    "info": info,
+    "pose": pose,
+    "diff": diff,
+    "batch": batch,
+    "sheet": sheet,
+    "completion": completion,
+}
 EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
 EPILOG = """\

@@ -84,3 +84,8 @@ def _check_environment(name: str, variable: str, value: str) -> None:
         option(name).convert(value)
     except OptionError as exc:
         raise OptionError(f"{variable}={value!r}: {exc.reason}") from None
+
+
+def table_row(dest: str) -> Option | None:
+    """The row an argument's ``dest`` was generated from; None for a command's own argument."""
+    return option(dest[len(_DEST) :]) if dest.startswith(_DEST) else None
