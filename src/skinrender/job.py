@@ -85,7 +85,7 @@ class OutputSpec:
 
     path: str = _default("out")
     crf: int = _default("crf")
-    preset: str = _default("preset")
+    preset: str | None = None  # None: the encoder's own (medium for x264 and x265)
     codec: str | None = None  # None: the container's default
     exr_float: bool = False
     exr_depth: bool = False

@@ -607,7 +607,14 @@ OPTIONS: tuple[Option, ...] = (
         metavar="N",
     ),
     Option("crf", "output.crf", "video and exr", "video quality (lower is better)", integer(0, 63), default=18),
-    Option("preset", "output.preset", "video and exr", "x264/x265 speed preset", text, default="medium"),
+    Option(
+        "preset",
+        "output.preset",
+        "video and exr",
+        "the encoder's speed preset, checked against what it takes (x264/x265: ultrafast ... placebo) "
+        "(default: the encoder's own, medium for x264/x265)",
+        text,
+    ),
     Option("codec", "output.codec", "video and exr", "video codec (default: the container's)", text),
     Option("pad", "output.pad", "video and exr", "pad odd sizes by one pixel for yuv420p video", flag=True),
     Option(

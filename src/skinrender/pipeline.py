@@ -32,7 +32,7 @@ from skinrender.options import spans_text
 from skinrender.output import FrameWriter, alpha_warning, open_writer
 from skinrender.output.exr import camera_header
 from skinrender.output.targets import Target, parse_target, plan_outputs
-from skinrender.output.video import fps_fraction
+from skinrender.output.video import check_video, fps_fraction
 from skinrender.posing import held_joint, resolve_timeline, timeline_length, world_poses
 from skinrender.renderer.film import FilmLook
 from skinrender.renderer.lighting import Lighting
@@ -183,15 +183,21 @@ def _interrupted(target: Target, writer: FrameWriter | None, total: int) -> str:
 
 
 def output_target(job: RenderJob, plan: FramePlan) -> Target:
-    """Where ``job``'s frames go; OptionError for a video of a frame list (a video cannot skip frames)."""
+    """Where ``job``'s frames go. OptionError for what the writer would refuse: a video of a frame
+    list (a video cannot skip frames), and a video its codec, preset or size cannot be written as
+    (:func:`~skinrender.output.video.check_video`; asked of ffmpeg only for a video)."""
     target = parse_target(job.output.path, frame_count=plan.total)
-    if target.kind == "video" and isinstance(plan.indices, FrameList):
+    if target.kind != "video":
+        return target
+    if isinstance(plan.indices, FrameList):
         raise OptionError(
             f"a video needs one run of consecutive frames; {target.path} cannot skip frames "
             "(write an image sequence for a list of frames)",
             option="frame_range",
             value=spans_text(job.time.frame_range or ()),
         )
+    alpha = parse_colour(job.image.background)[3] < 1.0
+    check_video(target.format, job.output, width=job.image.width, height=job.image.height, alpha=alpha)
     return target
 
 

@@ -40,6 +40,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from skinrender.asset import Asset
+from skinrender.colour import parse_colour
 from skinrender.errors import InputError, InputFileError, OptionError
 from skinrender.inputs import read_regular
 from skinrender.job import RenderJob
@@ -48,7 +49,7 @@ from skinrender.loading import load_model
 from skinrender.options import canonical, merge_options, spans_text
 from skinrender.output.lock import output_key
 from skinrender.output.targets import parse_target
-from skinrender.output.video import check_video_size
+from skinrender.output.video import check_video
 from skinrender.posing import resolve_timeline, timeline_length
 from skinrender.timeline_spec import resolve_clip
 from skinrender.timing import FrameList, plan_frames, sequence_length
@@ -301,9 +302,11 @@ def _planned(label: str, asset, render: RenderJob, shown: str | None, templated:
         plan = plan_frames(render.time, length, max_frames=render.limits.max_frames)
         target = parse_target(render.output.path, frame_count=plan.total)
         if target.kind == "video":
-            check_video_size(target.format, render.image.width, render.image.height, render.output.pad)
+            alpha = parse_colour(render.image.background)[3] < 1.0
+            check_video(target.format, render.output, width=render.image.width, height=render.image.height, alpha=alpha)
     except InputError as exc:
-        return BatchJob(label, render.model, shown, render, error=str(exc), templated=templated)
+        error = exc.spelled("key") if isinstance(exc, OptionError) else str(exc)
+        return BatchJob(label, render.model, shown, render, error=error, templated=templated)
     if isinstance(plan.indices, FrameList) and target.kind == "video":
         return BatchJob(
             label,

@@ -46,13 +46,22 @@ from skinrender.output.completeness import (
     video_frames,
     video_is_complete,
 )
+from skinrender.output.encoders import DEFAULT_CODECS, check_encoding
 from skinrender.output.lifecycle import WriterLifecycle
 from skinrender.output.targets import Target
 
-__all__ = ["VideoWriter", "check_video_size", "ffmpeg_arguments", "fps_fraction"]
+__all__ = ["VideoWriter", "check_video", "check_video_size", "ffmpeg_arguments", "fps_fraction", "pixel_format"]
 
 _NTSC_BASES = (24, 30, 48, 60, 120)
 _MUXERS = {"mp4": "mp4", "webm": "webm", "gif": "gif", "mov": "mov"}
+# The pixel format each container is encoded in: (opaque, with alpha). GIF's is what paletteuse
+# hands the encoder.
+_PIXEL_FORMATS = {
+    "mp4": ("yuv420p", "yuv420p"),
+    "webm": ("yuv420p", "yuva420p"),
+    "gif": ("pal8", "pal8"),
+    "mov": ("yuv444p10le", "yuva444p10le"),
+}
 # The frames are sRGB-encoded; tag BT.709 primaries and matrix so players show the colours that
 # were rendered, and convert with that matrix explicitly: ffmpeg before 7.1 (older imageio-ffmpeg
 # builds) ignores the tags and converts with BT.601.
@@ -106,31 +115,54 @@ def check_video_size(fmt: str, width: int, height: int, pad: bool) -> None:
         )
 
 
+def pixel_format(fmt: str, alpha: bool) -> str:
+    """The pixel format a ``fmt`` video is encoded in (``alpha``: the background is transparent)."""
+    return _PIXEL_FORMATS[fmt][alpha]
+
+
+def check_video(fmt: str, spec: OutputSpec, *, width: int, height: int, alpha: bool) -> None:
+    """What a ``fmt`` video of this size cannot be, refused before anything is rendered: an odd
+    size for mp4 (:func:`check_video_size`), and a codec, preset or pixel format this ffmpeg
+    cannot write (:func:`~skinrender.output.encoders.check_encoding`).
+
+    Raises
+    ------
+    OptionError
+        Naming the option at fault.
+    """
+    check_video_size(fmt, width, height, spec.pad)
+    import imageio_ffmpeg
+
+    try:
+        ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        return  # the writer reports the missing ffmpeg
+    check_encoding(ffmpeg, fmt, spec.codec, spec.preset, pixel_format(fmt, alpha), alpha)
+
+
 def ffmpeg_arguments(fmt: str, *, alpha: bool, spec: OutputSpec, width: int, height: int) -> list[str]:
     """The output-side ffmpeg arguments (codec, pixel format, filters, quality) for ``fmt``."""
+    codec = ["-c:v", spec.codec or DEFAULT_CODECS[fmt]]
+    pix_fmt = ["-pix_fmt", pixel_format(fmt, alpha)]
+    preset = [] if spec.preset is None else ["-preset", spec.preset]  # None: the encoder's own
     filters = []
     if fmt == "mp4":
         if spec.pad and (width % 2 or height % 2):
             filters.append("pad=ceil(iw/2)*2:ceil(ih/2)*2")
         filters.append(_BT709)
-        codec = spec.codec or "libx264"
-        args = ["-c:v", codec, "-pix_fmt", "yuv420p", "-crf", str(spec.crf), "-preset", spec.preset]
+        args = [*codec, *pix_fmt, "-crf", str(spec.crf), *preset]
         return ["-vf", ",".join(filters), *args, *_YUV_TAGS, "-movflags", "+faststart"]
     if fmt == "webm":
-        codec = spec.codec or "libvpx-vp9"
-        pix_fmt = "yuva420p" if alpha else "yuv420p"
-        args = ["-c:v", codec, "-pix_fmt", pix_fmt, "-crf", str(spec.crf), "-b:v", "0", "-row-mt", "1"]
+        args = [*codec, *pix_fmt, "-crf", str(spec.crf), *preset, "-b:v", "0", "-row-mt", "1"]
         return ["-vf", _BT709, *args, *_YUV_TAGS]
     if fmt == "gif":
         # One palette for the whole clip: palettegen sees every frame before paletteuse starts,
         # so ffmpeg holds the clip in memory (fine for GIF-sized clips).
         opaque = "" if alpha else "format=rgb24,"
         graph = f"{opaque}split[frames][stats];[stats]palettegen=stats_mode=full[palette];[frames][palette]paletteuse"
-        return ["-vf", graph, "-c:v", spec.codec or "gif", "-loop", "0"]
+        return ["-vf", graph, *codec, *preset, "-loop", "0"]
     if fmt == "mov":
-        pix_fmt = "yuva444p10le" if alpha else "yuv444p10le"
-        codec = spec.codec or "prores_ks"
-        return ["-vf", _BT709, "-c:v", codec, "-profile:v", "4444", "-pix_fmt", pix_fmt, "-vendor", "apl0", *_YUV_TAGS]
+        return ["-vf", _BT709, *codec, "-profile:v", "4444", *pix_fmt, *preset, "-vendor", "apl0", *_YUV_TAGS]
     raise ValueError(f"not a video format: {fmt!r}")
 
 
