@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import os
 import signal
 import sys
 import traceback
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
+from typing import Any, NoReturn
 
 from skinrender import __version__
 from skinrender.cli import batch, diff, info, pose, render, sheet
@@ -26,22 +27,19 @@ EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
 EPILOG = """\
 exit codes: 0 ok, 1 render/output failure (diff: images differ), 2 bad input or usage,
-130 interrupted (SIGINT, SIGTERM, SIGHUP), 70 internal error.
-Without MODEL the embedded dancer is used (animations "hip-hop", "rumba", "flair")."""
-EXAMPLES = """\
-examples:
-  skinrender --anim rumba --out frames/                   the embedded dancer, one loop, PNG frames
-  skinrender Fox.glb --anim Walk --loops 2 --out walk.mp4
-  skinrender Fox.glb --timeline "Survey@0, Walk@3+0.5" --duration 8 --fps 24000/1001 --out fox.mp4
-  skinrender Fox.glb --anim Walk --turntable --frame-range 0-99 --out frames/####.exr
-  skinrender Fox.glb --anim Walk --frames 600 --dry-run   what would be written, without rendering
+130 interrupted (SIGINT, SIGTERM, SIGHUP), 70 internal error."""
+OTHER_EXAMPLES = """\
+examples of the other commands:
   skinrender info Fox.glb --json
+  skinrender pose Fox.glb --anim Walk --time 0.3 --out pose.npz
   skinrender diff golden/ frames/ --json - | jq .passed
-  skinrender batch turntables.toml --list"""
+  skinrender batch turntables.toml --list
+  skinrender sheet renders/ --out review/"""
 USAGE = f"""\
 usage: skinrender [render] [MODEL] [--anim NAME | --timeline SPEC] [--out PATH] [options]
        skinrender {{{",".join(name for name in COMMANDS if name != "render")}}} ...
 try 'skinrender --help' for the commands and render options, 'skinrender COMMAND --help' for one command"""
+TOP_USAGE = f"skinrender [COMMAND] [MODEL] [options] (commands: {', '.join(COMMANDS)})"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -58,8 +56,6 @@ def _run(argv: Sequence[str] | None) -> int:
     if not argv:
         print(USAGE, file=sys.stderr)
         return 2
-    if argv[0] not in COMMANDS and argv[0] not in ("-h", "--help", "--version"):
-        argv.insert(0, "render")  # `skinrender [MODEL] --anim A` is the render command
     args = parse_arguments(argv)
     stops = [sig for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if sig is not None]
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in stops}  # a closed terminal stops cleanly too
@@ -103,41 +99,107 @@ def _print_traceback() -> None:
 
 class Parser(argparse.ArgumentParser):
     """argparse without abbreviations (``--turnt`` is not ``--turntable``): a flag means one thing,
-    also after a new flag is added."""
+    also after a new flag is added.
 
-    def __init__(self, **kwargs: Any) -> None:
+    It records the flags declared on it and its groups as they are declared (:attr:`flags`), for
+    "did you mean" and values that start with a dash, and gives a usage error in three lines: the
+    command's one-line ``usage``, the error, and where the help is.
+    """
+
+    def __init__(self, *, usage_line: str | None = None, **kwargs: Any) -> None:
+        self.flags: dict[str, bool] = {}  # every flag -> whether it takes one value
+        self.usage_line = usage_line
         super().__init__(allow_abbrev=False, **kwargs)
+
+    def add_argument(self, *names: str, **kwargs: Any) -> argparse.Action:
+        return super().add_argument(*names, **_declared(self.flags, names, kwargs))
+
+    def add_argument_group(self, *args: Any, **kwargs: Any) -> Any:
+        return _DeclaringGroup(super().add_argument_group(*args, **kwargs), self.flags)
+
+    def add_mutually_exclusive_group(self, **kwargs: Any) -> Any:
+        return _DeclaringGroup(super().add_mutually_exclusive_group(**kwargs), self.flags)
+
+    def error(self, message: str) -> NoReturn:
+        # the message may quote any word given: escaped for the terminal
+        self.exit(
+            2, f"usage: {self.usage_line or self.prog}\nerror: {printable_lines(message)}\nsee '{self.prog} --help'\n"
+        )
+
+
+class _DeclaringGroup:
+    """An argument group of a :class:`Parser` that records the flags added to it on the parser."""
+
+    def __init__(self, group: Any, flags: dict[str, bool]) -> None:
+        self._group, self._flags = group, flags
+
+    def add_argument(self, *names: str, **kwargs: Any) -> argparse.Action:
+        return self._group.add_argument(*names, **_declared(self._flags, names, kwargs))
+
+    def add_mutually_exclusive_group(self, **kwargs: Any) -> _DeclaringGroup:
+        return _DeclaringGroup(self._group.add_mutually_exclusive_group(**kwargs), self._flags)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._group, name)
+
+
+def _declared(flags: dict[str, bool], names: Sequence[str], kwargs: dict[str, Any]) -> dict[str, Any]:
+    """Record the flags ``names`` and whether they take one value (as declared: a table row's
+    arguments come from its row, see :func:`~skinrender.cli.options.add_options`); ``kwargs``
+    with every on/off switch saying it is off unless given."""
+    action = kwargs.get("action", "store")
+    for name in names:
+        if name.startswith("-"):
+            flags[name] = kwargs.get("nargs") is None and action in ("store", "append")
+    text = kwargs.get("help")
+    if action == "store_true" and text and "default" not in text:
+        kwargs = {**kwargs, "help": text + " (default: off)"}
+    return kwargs
 
 
 def parse_arguments(argv: list[str]) -> argparse.Namespace:
-    """Parse ``argv`` (a command first); an unknown flag gets the command's usage and the closest
-    flags it has ("did you mean"), exit 2."""
+    """Parse ``argv``: a command and its arguments, or render's arguments without the command
+    (``skinrender [MODEL] --anim A``). A first word that looks like a mistyped command rather
+    than a model (:func:`_mistyped_command`), and an unknown flag, get "did you mean", exit 2."""
     parser, commands = _parsers()
+    if argv and argv[0] not in commands and argv[0] not in parser.flags:
+        close = _mistyped_command(argv[0])
+        if close is not None:
+            parser.error(f"unknown command '{argv[0]}' (did you mean '{close}'?)")
+        argv = ["render", *argv]
     if argv and argv[0] in commands:
-        argv = _attach_dash_values(argv, commands[argv[0]])
+        argv = _attach_dash_values(argv, commands[argv[0]].flags)
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         command = commands[args.command]
-        flags = [flag for action in command._actions for flag in action.option_strings]
         hints = []
         for word in unknown:
-            close = difflib.get_close_matches(word.split("=")[0], flags, n=1) if word.startswith("-") else []
-            hints.append(f"{word} (did you mean {close[0]}?)" if close else word)
+            flag = word.split("=")[0] if word.startswith("-") else None
+            near = difflib.get_close_matches(flag, list(command.flags), n=1) if flag else []
+            hints.append(f"{word} (did you mean {near[0]}?)" if near else word)
         command.error("unrecognized arguments: " + " ".join(hints))
     return args
 
 
-def _attach_dash_values(argv: list[str], command: argparse.ArgumentParser) -> list[str]:
+def _mistyped_command(word: str) -> str | None:
+    """The command ``word`` is a typo of, or None when it is taken for render's MODEL: a word
+    that is a path (it exists, or holds a separator or an extension) or is like no command."""
+    if word.startswith("-") or "/" in word or os.sep in word or "." in word or os.path.lexists(word):
+        return None
+    close = difflib.get_close_matches(word, list(COMMANDS), n=1)
+    return close[0] if close else None
+
+
+def _attach_dash_values(argv: list[str], flags: Mapping[str, bool]) -> list[str]:
     """``--camera -2,1,3`` and ``--front -z`` as ``--camera=-2,1,3``: argparse takes a value that
-    starts with one dash for a flag and stops, so such a value is attached to its option here
-    (never a known flag, never one starting with ``--``)."""
-    flags = {flag for action in command._actions for flag in action.option_strings}
-    takes_value = {flag for action in command._actions if action.nargs is None for flag in action.option_strings}
+    starts with one dash for a flag and stops, so such a value is attached to the option before it
+    when that takes one value (``flags``: :attr:`Parser.flags`); never a known flag, never a word
+    starting with ``--``."""
     out: list[str] = []
     for word in argv:
         if (
             out
-            and out[-1] in takes_value
+            and flags.get(out[-1], False)
             and word.startswith("-")
             and not word.startswith("--")
             and len(word) > 1
@@ -153,12 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
     return _parsers()[0]
 
 
-def _parsers() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+def _parsers() -> tuple[Parser, dict[str, Parser]]:
     parser = Parser(
         prog="skinrender",
+        usage_line=TOP_USAGE,
         description="Headless renderer for glTF 2.0 skinned characters. Without a COMMAND, the arguments are "
         "those of render (its options are listed below).",
-        epilog=EXAMPLES + "\n\n" + EPILOG,
+        epilog=OTHER_EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
         add_help=False,
     )
@@ -166,34 +229,25 @@ def _parsers() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentPars
         "-h", "--help", action=_TopLevelHelp, help="show this help (the commands and the render options) and exit"
     )
     parser.add_argument(
-        "--version", action="version", version=f"skinrender {__version__}", help="show the version and exit"
+        "-V", "--version", action="version", version=f"skinrender {__version__}", help="show the version and exit"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
-    common = Parser(add_help=False)
-    common.add_argument("--debug", action="store_true", help="show tracebacks for errors")
-    commands: dict[str, argparse.ArgumentParser] = {}
+    commands: dict[str, Parser] = {}
     for name, command in COMMANDS.items():
         p = sub.add_parser(
             name,
-            parents=[common],
             help=command.HELP,
             description=command.HELP,
-            epilog=(EXAMPLES + "\n\n" if name == "render" else "") + EPILOG,
+            usage_line=f"skinrender {name} {command.USAGE}",
+            epilog=command.EPILOG + "\n\n" + EPILOG,
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
+        p.add_argument("--debug", action="store_true", help="show tracebacks for errors")
         command.add_arguments(p)
-        _show_switch_defaults(p)
         p.set_defaults(handler=command.run)
         commands[name] = p
     parser.set_defaults(commands=commands)
     return parser, commands
-
-
-def _show_switch_defaults(parser: argparse.ArgumentParser) -> None:
-    """Every on/off switch says it is off unless given (options say their defaults themselves)."""
-    for action in parser._actions:
-        if isinstance(action, argparse._StoreTrueAction) and action.help and "default" not in action.help:
-            action.help += " (default: off)"
 
 
 class _TopLevelHelp(argparse.Action):
@@ -211,5 +265,5 @@ class _TopLevelHelp(argparse.Action):
     ) -> None:
         render = parser.get_default("commands")["render"]
         top = parser.format_help().replace(parser.epilog or "", "").rstrip()
-        print(top + "\n\nrender (the default command):\n" + render.format_help())
+        print(top + "\n\nrender (the default command):\n" + render.format_help() + "\n" + (parser.epilog or ""))
         parser.exit()

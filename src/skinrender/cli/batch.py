@@ -16,6 +16,11 @@ if TYPE_CHECKING:
     from skinrender.job import ExistingPolicy
 
 HELP = "render the jobs of a manifest"
+USAGE = "MANIFEST [--workers N | --scheduler tcp://HOST:PORT] [--list] [options]"
+EPILOG = """\
+examples:
+  skinrender batch turntables.toml --list
+  skinrender batch turntables.toml --workers 2 --report batch.json"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -9,6 +9,11 @@ from skinrender.cli.output import check_free, text_stream, write_report
 from skinrender.cli.streams import printable_lines
 
 HELP = "compare images or frame folders (golden tests)"
+USAGE = "A B [--out DIFF.png] [--json FILE] [options]"
+EPILOG = """\
+examples:
+  skinrender diff golden/ frames/ --out diff.png
+  skinrender diff golden/ frames/ --json - | jq .passed"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -10,10 +10,17 @@ from typing import Any
 import numpy as np
 
 from skinrender.asset import Asset
-from skinrender.cli.options import add_options, given_options
+from skinrender.cli.options import DANCER_NOTE, add_options, given_options
 from skinrender.terminal import printable
 
 HELP = "list a model's animations, skins and meshes"
+USAGE = "[MODEL] [--json] [--gl] [options]"
+EPILOG = f"""\
+examples:
+  skinrender info Fox.glb --json
+  skinrender info --gl                 the embedded dancer, and the GL renderer in use
+
+{DANCER_NOTE}"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

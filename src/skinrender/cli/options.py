@@ -18,6 +18,8 @@ from skinrender.options import GROUPS, Option, option, rows
 # Explicit flag > environment > default; read here only (the command line is the one place).
 ENVIRONMENT = {"backend": "SKINRENDER_BACKEND", "device": "SKINRENDER_DEVICE"}
 _DEST = "opt_"  # namespace prefix of table options, apart from the commands' own arguments
+# The epilog note of the commands whose MODEL may be left out.
+DANCER_NOTE = 'Without MODEL the embedded dancer is used (animations "hip-hop", "rumba", "flair").'
 
 
 def add_options(parser: argparse.ArgumentParser, names: Iterable[str] | None = None) -> None:

@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import argparse
 
-from skinrender.cli.options import add_options, given_options
+from skinrender.cli.options import DANCER_NOTE, add_options, given_options
 from skinrender.options import GROUPS, rows
 
 HELP = "write skinned positions and node matrices at one time"
+USAGE = "[MODEL] [--anim NAME | --timeline SPEC] --time T --out FILE [options]"
+EPILOG = f"""\
+examples:
+  skinrender pose Fox.glb --anim Walk --time 0.3 --out pose.npz
+  skinrender pose --anim rumba --time 1 --out pose.json --skinning gpu
+
+{DANCER_NOTE}"""
 
 # What decides a pose, as render takes it: the model and every timeline row (--anim, --timeline,
 # --root-motion, --root-joint, ...: the table's first group), so a pose file checks a render's poses.

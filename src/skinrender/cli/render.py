@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from skinrender.cli.options import add_options, given_options
+from skinrender.cli.options import DANCER_NOTE, add_options, given_options
 from skinrender.cli.output import check_free, print_warnings, text_stream, write_report
 from skinrender.progress import PROGRESS_MODES, ProgressLine
 from skinrender.terminal import printable
@@ -15,6 +15,16 @@ if TYPE_CHECKING:
     from skinrender.job import RenderJob
 
 HELP = "render frames or a video (the default command)"
+USAGE = "[MODEL] [--anim NAME | --timeline SPEC] [--out PATH] [options]"
+EPILOG = f"""\
+examples:
+  skinrender --anim rumba --out frames/                   the embedded dancer, one loop, PNG frames
+  skinrender Fox.glb --anim Walk --loops 2 --out walk.mp4
+  skinrender Fox.glb --timeline "Survey@0, Walk@3+0.5" --duration 8 --fps 24000/1001 --out fox.mp4
+  skinrender Fox.glb --anim Walk --turntable --frame-range 0-99 --out frames/####.exr
+  skinrender Fox.glb --anim Walk --frames 600 --dry-run   what would be written, without rendering
+
+{DANCER_NOTE}"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -9,6 +9,11 @@ from skinrender.options import size
 from skinrender.terminal import printable
 
 HELP = "write a contact sheet and an HTML gallery of rendered outputs"
+USAGE = "PATH... --out DIR [options]"
+EPILOG = """\
+examples:
+  skinrender sheet renders/ --out review/
+  skinrender sheet walk.mp4 run.mp4 --out review/ --columns 2"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
