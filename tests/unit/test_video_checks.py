@@ -7,6 +7,7 @@ import os
 import stat
 import subprocess
 import textwrap
+import time
 
 import pytest
 
@@ -17,6 +18,7 @@ from skinrender.cli import main
 from skinrender.errors import OptionError
 from skinrender.output import encoders
 from skinrender.output.encoders import check_encoding, video_encoders
+from tests.unit.test_video_supervision import _alive
 
 RENDER = ["--anim", "rumba", "--frames", "2", "--size", "64x64"]
 
@@ -233,13 +235,18 @@ def test_ffmpeg_is_asked_once_per_process_with_no_stdin_and_a_deadline(tmp_path,
     log = tmp_path / "calls"
     ffmpeg = _stub_ffmpeg(tmp_path, log)
     seen = []
-    run = subprocess.run
+    popen = subprocess.Popen
 
-    def spy(*args, **kwargs):
-        seen.append(kwargs)
-        return run(*args, **kwargs)
+    class Spy(popen):  # type: ignore[misc, valid-type]
+        def __init__(self, *args, **kwargs):
+            seen.append(kwargs)
+            super().__init__(*args, **kwargs)
 
-    monkeypatch.setattr(encoders.subprocess, "run", spy)
+        def communicate(self, *args, **kwargs):
+            seen.append(kwargs)
+            return super().communicate(*args, **kwargs)
+
+    monkeypatch.setattr(encoders.subprocess, "Popen", Spy)
     for _ in range(3):
         check_encoding(ffmpeg, "mp4", "libx264", "slow", "yuv420p")
         check_encoding(ffmpeg, "webm", None, None, "yuva420p")
@@ -248,7 +255,24 @@ def test_ffmpeg_is_asked_once_per_process_with_no_stdin_and_a_deadline(tmp_path,
         "-hide_banner -h encoder=libx264",
         "-hide_banner -h encoder=libvpx-vp9",
     ]
-    assert all(kw["stdin"] is subprocess.DEVNULL and kw["timeout"] == encoders.QUERY_SECONDS for kw in seen)
+    started, waited = seen[0::2], seen[1::2]
+    assert all(kw["stdin"] is subprocess.DEVNULL and kw["start_new_session"] for kw in started)
+    assert [kw["timeout"] for kw in waited] == [encoders.QUERY_SECONDS] * 3
+
+
+def test_an_ffmpeg_that_hangs_is_killed_with_what_it_started(tmp_path, monkeypatch):
+    """A query that does not answer in time is given up, and its process group killed: a child
+    that holds the pipe open does not keep the planning waiting."""
+    monkeypatch.setattr(encoders, "QUERY_SECONDS", 0.5)
+    ffmpeg = tmp_path / "ffmpeg"
+    ffmpeg.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > '{tmp_path}/child'\nwait\n")
+    ffmpeg.chmod(0o755)
+    started = time.monotonic()
+    check_encoding(str(ffmpeg), "mp4", "nope", None, "yuv420p")  # nothing to check against: the writer will say
+    assert time.monotonic() - started < 10
+    child = int((tmp_path / "child").read_text())
+    time.sleep(0.1)
+    assert not _alive(child)
 
 
 def test_an_ffmpeg_that_does_not_answer_refuses_nothing_within_its_deadline(tmp_path, monkeypatch):
@@ -256,3 +280,7 @@ def test_an_ffmpeg_that_does_not_answer_refuses_nothing_within_its_deadline(tmp_
     ffmpeg = _stub_ffmpeg(tmp_path, sleep=30)
     check_encoding(ffmpeg, "mp4", "nope", "nope", "yuv420p")  # nothing to check against: the writer will say
     assert video_encoders(ffmpeg) is None
+    silent = tmp_path / "silent"
+    silent.write_text("#!/bin/sh\nexit 0\n")  # succeeds and lists nothing: no ffmpeg to go by either
+    silent.chmod(0o755)
+    check_encoding(str(silent), "mp4", "nope", None, "yuv420p")

@@ -42,8 +42,10 @@ def strip(tmp_path):
 
 
 def _stub(tmp_path: Path, name: str) -> Path:
+    """A stub ffmpeg that fails as ``name`` says when it encodes; it answers the encoder queries
+    of planning (``-encoders``, ``-h encoder=``) with a failure, so nothing is checked against it."""
     path = tmp_path / f"ffmpeg-{name}"
-    path.write_text("#!/bin/sh\n" + STUBS[name])
+    path.write_text('#!/bin/sh\ncase "$2" in -encoders|-h) exit 1;; esac\n' + STUBS[name])
     path.chmod(0o755)
     return path
 

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import difflib
 import functools
+import os
 import re
+import signal
 import subprocess
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -90,18 +92,39 @@ class Encoder:
 
 
 def _ask(ffmpeg: str, *arguments: str) -> str | None:
-    """ffmpeg's answer to ``arguments`` (stdout), or None when it cannot be had in time."""
+    """ffmpeg's answer to ``arguments`` (stdout), or None when it cannot be had in time.
+
+    ffmpeg runs in its own session, and on a timeout or an interruption its whole process group
+    is killed: nothing it started can keep the pipe open and the caller waiting.
+    """
     try:
-        done = subprocess.run(
+        process = subprocess.Popen(
             [ffmpeg, "-hide_banner", *arguments],
             stdin=subprocess.DEVNULL,
-            capture_output=True,
-            timeout=QUERY_SECONDS,
-            check=False,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
         )
-    except (OSError, subprocess.SubprocessError):
+    except OSError:
         return None
-    return done.stdout.decode("utf-8", "replace") if done.returncode == 0 else None
+    try:
+        out, _ = process.communicate(timeout=QUERY_SECONDS)
+    except subprocess.TimeoutExpired:
+        _kill_group(process)
+        return None
+    except BaseException:
+        _kill_group(process)
+        raise
+    return out.decode("utf-8", "replace") if process.returncode == 0 else None
+
+
+def _kill_group(process: subprocess.Popen) -> None:
+    """Kill ``process``'s group (it leads its own session) and reap it."""
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except OSError:
+        process.kill()
+    process.communicate()
 
 
 @functools.cache
@@ -116,13 +139,16 @@ def video_encoders(ffmpeg: str) -> Mapping[str, str] | None:
         if match and match["name"] != "=":  # the legend's "V..... = Video"
             codec = _CODEC_OF.search(match["text"])
             found[match["name"]] = codec.group(1) if codec else match["name"]
-    return found
+    return found or None  # no list at all: not an ffmpeg that can be asked
 
 
 @functools.cache
-def encoder(ffmpeg: str, name: str, codec: str) -> Encoder:
-    """The pixel formats and presets of encoder ``name`` (of ``codec``), from ``ffmpeg -h encoder=NAME``."""
-    text = _ask(ffmpeg, "-h", f"encoder={name}") or ""
+def encoder(ffmpeg: str, name: str, codec: str) -> Encoder | None:
+    """The pixel formats and presets of encoder ``name`` (of ``codec``), from ``ffmpeg -h
+    encoder=NAME``; None when ffmpeg cannot be asked."""
+    text = _ask(ffmpeg, "-h", f"encoder={name}")
+    if text is None:
+        return None
     formats = None
     has_preset, presets, preset_range = False, list(_DOCUMENTED_PRESETS.get(name, ())), None
     lines = text.splitlines()
@@ -171,13 +197,16 @@ def check_encoding(
             option="codec",
             value=name,
         )
-    found = encoder(ffmpeg, name, encoders[name])
-    if name not in allowed and found.codec not in allowed:
-        holders = [f".{other}" for other, codecs in CONTAINER_CODECS.items() if name in codecs or found.codec in codecs]
+    made = encoders[name]
+    if name not in allowed and made not in allowed:
+        holders = [f".{other}" for other, codecs in CONTAINER_CODECS.items() if name in codecs or made in codecs]
         elsewhere = f", or write {' or '.join(holders)}" if holders else ""
         raise OptionError(
-            f".{fmt} cannot hold {found.codec} video; use {_listed(fitting)}{elsewhere}", option="codec", value=name
+            f".{fmt} cannot hold {made} video; use {_listed(fitting)}{elsewhere}", option="codec", value=name
         )
+    found = encoder(ffmpeg, name, made)
+    if found is None:
+        return
     if found.pixel_formats is not None and pixel_format not in found.pixel_formats:
         raise OptionError(
             f"{name} cannot encode {pixel_format}, the pixel format of .{fmt} video"
