@@ -109,13 +109,16 @@ class Parser(argparse.ArgumentParser):
     def __init__(self, *, usage_line: str | None = None, **kwargs: Any) -> None:
         self.flags: dict[str, bool] = {}  # every flag -> whether it takes one value
         self.usage_line = usage_line
+        self._built = False  # the groups argparse makes for itself stay as they are
         super().__init__(allow_abbrev=False, **kwargs)
+        self._built = True
 
     def add_argument(self, *names: str, **kwargs: Any) -> argparse.Action:
         return super().add_argument(*names, **_declared(self.flags, names, kwargs))
 
     def add_argument_group(self, *args: Any, **kwargs: Any) -> Any:
-        return _DeclaringGroup(super().add_argument_group(*args, **kwargs), self.flags)
+        group = super().add_argument_group(*args, **kwargs)
+        return _DeclaringGroup(group, self.flags) if self._built else group
 
     def add_mutually_exclusive_group(self, **kwargs: Any) -> Any:
         return _DeclaringGroup(super().add_mutually_exclusive_group(**kwargs), self.flags)
