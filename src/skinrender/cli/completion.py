@@ -31,6 +31,11 @@ from skinrender.cli.options import table_row
 __all__ = ["SHELLS", "Argument", "arguments", "bash_script", "script", "zsh_script"]
 
 HELP = "print a bash or zsh completion script"
+USAGE = "{bash,zsh}"
+EPILOG = """\
+examples:
+  skinrender completion bash > ~/.local/share/bash-completion/completions/skinrender
+  skinrender completion zsh > ~/.zfunc/_skinrender"""
 SHELLS = ("bash", "zsh")
 _FILE_METAVARS = {"FILE", "PATH", "MODEL", "MANIFEST"}
 _FILE_NAME = re.compile(r"^\w+\.\w+$")  # RUN.JSON, DIFF.png
