@@ -394,7 +394,9 @@ class ScriptedExecutor:
         item = self.queue.pop(0)
         if item.attempt <= self.failures.get(item.key, 0):
             return TaskResult(item.key, seconds=0.5, error=f"boom {item.attempt}")
-        return TaskResult(item.key, frames=item.frames, seconds=1.0)
+        # a join reports the frames it published into the video; a chunk its own (hidden) frames
+        frames = item.last - item.first + 1 if isinstance(item, JoinTask) else item.frames
+        return TaskResult(item.key, frames=frames, seconds=1.0)
 
 
 @pytest.mark.parametrize("retries, ok", [(0, False), (1, True)])
@@ -410,7 +412,8 @@ def test_a_failed_chunk_is_retried_and_the_video_joined_only_when_all_chunks_suc
         assert outcomes[0].seconds == 3 + 1  # three chunks and the join, 1 s each; the failure is not summed
         assert joined == [1, 0]
     else:
-        assert (outcomes[0].error, outcomes[0].frames) == ("boom 1", 6)
+        # the two chunks that succeeded wrote hidden frames, not the video: a.mp4 holds nothing
+        assert (outcomes[0].error, outcomes[0].frames) == ("boom 1", 0)
         assert joined == [1]
     assert (outcomes[1].error, outcomes[1].frames, outcomes[1].attempts) == (None, 10, 1)
 

@@ -123,7 +123,8 @@ def test_the_flags_come_from_the_table_rows_and_the_commands_own_declarations(co
            "pose": {"--time": True, "--out": True, "--skinning": True, "--overwrite": False},
            "diff": {"--tolerance": True, "--json": True, "--overwrite": False},
            "batch": {"--workers": True, "--overwrite": False, "--skip-existing": False, "--list": False},
-           "sheet": {"--out": True, "--columns": True, "--overwrite": False}}[command]  # fmt: skip
+           "sheet": {"--out": True, "--columns": True, "--overwrite": False},
+           "completion": {}}[command]  # fmt: skip
     assert {flag: parser.flags[flag] for flag in own} == own
     assert parser.flags["--debug"] is False and parser.flags["-h"] is False
     table = {row.flag_name: not row.flag and row.bare is None for row in rows() if not row.positional}

@@ -42,7 +42,8 @@ examples of the other commands:
   skinrender pose Fox.glb --anim Walk --time 0.3 --out pose.npz
   skinrender diff golden/ frames/ --json - | jq .passed
   skinrender batch turntables.toml --list
-  skinrender sheet renders/ --out review/"""
+  skinrender sheet renders/ --out review/
+  skinrender completion bash > ~/.local/share/bash-completion/completions/skinrender"""
 USAGE = f"""\
 usage: skinrender [render] [MODEL] [--anim NAME | --timeline SPEC] [--out PATH] [options]
        skinrender {{{",".join(name for name in COMMANDS if name != "render")}}} ...
