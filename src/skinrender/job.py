@@ -91,6 +91,7 @@ class OutputSpec:
     exr_depth: bool = False
     pad: bool = False  # pad odd sizes for video instead of refusing
     existing: ExistingPolicy = "refuse"  # neither --overwrite nor --skip-existing
+    thumbnail_time: float | None = None  # the review's frame, seconds into the render (None: review.batch picks)
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,7 @@ MAX_COORDINATE = 1e15  # camera and model coordinates: float32 rendering keeps ~
 TONEMAPS = ("neutral", "aces", "agx", "none")
 MAX_EXPOSURE = 20.0  # EV either way: 2**20 is far past any useful scene range
 MAX_ENVIRONMENT_INTENSITY = 1e4  # an environment brighter than this many times its file is a typo
-GROUPS = ("input", "output", "time", "image", "lighting", "camera", "video and exr", "engine")
+GROUPS = ("input", "output", "time", "image", "lighting", "camera", "video and exr", "engine", "review")
 GROUND_MODES = ("floor", "shadow")
 VIEWS = {  # --view presets: (azimuth, elevation) in degrees from the model's front
     "front": (0.0, 0.0),
@@ -642,6 +642,16 @@ OPTIONS: tuple[Option, ...] = (
         limits,
         metavar="NAME=N",
         repeat=True,
+    ),
+    Option(
+        "thumbnail_time",
+        "output.thumbnail_time",
+        "review",
+        "the frame that stands for the output on a contact sheet and gallery (sheet, batch --gallery), "
+        "seconds into the render (default: the first frame; batch --gallery shows a turntable's "
+        "frame facing the model's front)",
+        number(0, MAX_SECONDS),
+        metavar="S",
     ),
 )
 

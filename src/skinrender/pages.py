@@ -28,6 +28,7 @@ a { color: #8ab4f8; } p { margin: .2rem 0; } .dim { color: var(--dim); }
 .preview { display: block; width: 100%; height: auto; aspect-ratio: var(--aspect, 16 / 9); object-fit: contain;
   background: #1c1c1c; image-rendering: pixelated; }
 .missing { display: grid; place-items: center; color: var(--bad); }
+.note { color: var(--warn); }
 .warnings { color: var(--warn); padding-left: 1.1rem; margin: .3rem 0; } .error { color: var(--bad); white-space: pre-wrap; }
 table { border-collapse: collapse; font-size: 12px; width: 100%; } td { padding: 1px 4px; vertical-align: top; }
 td:first-child { color: var(--dim); white-space: nowrap; } td:last-child { overflow-wrap: anywhere; }
@@ -56,11 +57,13 @@ def link(target: str | Path, page_folder: str | Path) -> str:
     return text(quote(Path(relative).as_posix(), errors="surrogateescape"))
 
 
-def document(title: str, body: str) -> str:
-    """A complete page: ``title`` is escaped here, ``body`` must already be HTML."""
+def document(title: str, body: str, generator: str | None = None) -> str:
+    """A complete page: ``title`` is escaped here, ``body`` must already be HTML; ``generator``, the
+    content of the head's generator meta tag, comes before the title (a gallery's mark)."""
+    meta = "" if generator is None else f'<meta name="generator" content="{text(generator)}">\n'
     return (
         '<!doctype html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
-        '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
+        f'{meta}<meta name="viewport" content="width=device-width, initial-scale=1">\n'
         f"<title>{text(title)}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n{body}\n</body>\n</html>\n"
     )
 

@@ -224,7 +224,7 @@ def test_each_jobs_loader_warnings_reach_the_output_and_the_report(gl_ctx, folde
     ]
 
 
-def test_gallery_shows_every_job_with_its_middle_frame_and_errors(gl_ctx, folder):
+def test_gallery_shows_every_job_with_its_first_frame_and_errors(gl_ctx, folder):
     text = (
         DEFAULTS
         + """
@@ -256,9 +256,9 @@ out = "{root}/nope/"
     assert page.count("<article") == 3 and page.count('class="card failed"') == 1
     assert "&#x27;nope&#x27; not found" in page and '<video class="preview" src="../gallery/strip.mp4"' in page
     # 64x64 frames in 256x144 boxes: scale 2.25, so thumbnail pixel i shows frame pixel floor(i * 64 / 144)
-    middle = iio.imread(folder / "gallery" / "frames" / "frame_0001.png")[..., :3]
+    first = iio.imread(folder / "gallery" / "frames" / "frame_0000.png")[..., :3]  # no turntable: the first frame
     nearest = np.arange(144) * 64 // 144
-    np.testing.assert_array_equal(iio.imread(folder / "review" / "thumbs" / "0000.png"), middle[nearest][:, nearest])
+    np.testing.assert_array_equal(iio.imread(folder / "review" / "thumbs" / "0000.png"), first[nearest][:, nearest])
     assert iio.imread(folder / "review" / "thumbs" / "0001.png").shape == (144, 144, 3)
     assert sorted(os.listdir(folder / "review" / "thumbs")) == ["0000.png", "0001.png"]
     assert iio.imread(folder / "review" / "sheet.png").shape == (8 + 144 + 16 + 8, 8 + 3 * (256 + 8), 3)  # one row

@@ -70,6 +70,7 @@ SAMPLES = {
     "backend": ("egl", "egl"),
     "device": ("1", 1),
     "limit": ("max_nodes=10", ["max_nodes=10"]),
+    "thumbnail_time": ("1.5", 1.5),
 }
 MANIFEST_EXPANDS = {"model", "anim", "timeline", "out", "environment"}  # the manifest resolves these (globs, paths)
 

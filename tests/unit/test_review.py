@@ -40,7 +40,9 @@ def test_thumbnail_averages_premultiplied_colour_over_a_checkerboard(tmp_path: P
     # 127.5 + 85 * 0.5 = 170 red, 42.5 -> 42 (round half to even) green and blue.
     image = np.array([[[255, 0, 0, 255], [0, 255, 0, 0]]], np.uint8)
     item = ReviewItem("edge", (str(write_png(tmp_path / "edge.png", image)),))
-    np.testing.assert_array_equal(thumbnail(item, (1, 1)), [[[170, 42, 42]]])
+    picture, note = thumbnail(item, (1, 1))
+    np.testing.assert_array_equal(picture, [[[170, 42, 42]]])
+    assert note is None  # a covered frame is shown as it is
 
 
 def test_contact_sheet_places_each_cell_and_its_label():
@@ -88,7 +90,7 @@ def test_collect_items_groups_sequences_and_skips_hidden_and_other_files(tmp_pat
         ("renders/walk", "images", 3),
     ]
     assert items[3].files == tuple(str(shuffled[k]) for k in (1, 2, 0))  # 8, 9, 10: numeric order
-    assert items[3].settings == {"frames": "3"} and items[3].shown_file == str(renders / "walk" / "frame_9.png")
+    assert items[3].settings == {"frames": "3"} and items[3].shown_file == str(renders / "walk" / "frame_8.png")
     assert [i.label for i in collect_items([renders / "spin.mp4"])] == ["spin.mp4"]
     assert [i.label for i in collect_items([renders], exclude=[renders / "pair"])] == [
         "renders/spin.mp4",
@@ -108,11 +110,12 @@ def test_collect_items_errors(tmp_path: Path):
 
 
 @pytest.mark.parametrize("suffix", [".mp4", ".webm"])
-def test_a_video_is_represented_by_its_middle_frame(tmp_path: Path, suffix: str):
-    video = flat_video(tmp_path / f"ramp{suffix}", [20 * k for k in range(10)])  # 1 s; 0.5 s is frame 5
-    frame = representative_frame(ReviewItem("ramp", (str(video),)))
-    assert frame.shape == (32, 32, 4) and (frame[..., 3] == 255).all()
-    assert abs(float(frame[..., :3].mean()) - 100) < 4
+def test_a_video_is_represented_by_the_frame_at_its_time(tmp_path: Path, suffix: str):
+    video = flat_video(tmp_path / f"ramp{suffix}", [20 * k for k in range(10)])  # 10 fps: 0.3 s is frame 3
+    for time, level in ((0.0, 0), (0.3, 60), (0.9, 180), (5.0, 180)):  # past the end: the last frame
+        frame, _ = representative_frame(ReviewItem("ramp", (str(video),), time=time))
+        assert frame.shape == (32, 32, 4) and (frame[..., 3] == 255).all()
+        assert abs(float(frame[..., :3].mean()) - level) < 4, time
 
 
 def test_an_undecodable_output_becomes_a_failed_cell_not_an_abort(tmp_path: Path):
@@ -177,9 +180,9 @@ def test_gallery_links_every_file_relatively_and_escapes_all_input(tmp_path: Pat
         target = out / unquote(url)
         assert target.is_file(), (tag, attribute, url)
     urls = {url for _, _, url in found.links}
-    assert "../renders/my%20clip%20%231.mp4" in urls and "../renders/seq/frame_0001.png" in urls
+    assert "../renders/my%20clip%20%231.mp4" in urls and "../renders/seq/frame_0000.png" in urls
     assert sorted(os.listdir(out / "thumbs")) == ["0000.png", "0001.png"]  # the failed job has none; 0007 is gone
-    np.testing.assert_array_equal(load_image(out / "thumbs" / "0001.png"), np.full((21, 32, 3), 10))  # middle frame
+    np.testing.assert_array_equal(load_image(out / "thumbs" / "0001.png"), np.full((21, 32, 3), 0))  # first frame
     sheet = load_image(out / "sheet.png")
     assert sheet.shape == (32 + LABEL_HEIGHT + 2 * PAD, 3 * (32 + PAD) + PAD, 3)
 

@@ -88,6 +88,8 @@ class BatchJob:
         The frame numbers this job renders (a range, or a FrameList for a list; empty when it failed).
     total : int
         Frames in the job's whole sequence (``--frame-range`` renders part of it).
+    step : float
+        Seconds between its frames (0 when it failed).
     error : str or None
         Why the job cannot run (its model failed to open, its clip is missing, ...).
     templated : bool
@@ -103,6 +105,7 @@ class BatchJob:
     total: int = 0
     error: str | None = None
     templated: bool = False
+    step: float = 0.0
 
     @property
     def frame_count(self) -> int:
@@ -314,7 +317,7 @@ def _planned(label: str, asset, render: RenderJob, shown: str | None, templated:
             f"consecutive frames, not frame_range {spans_text(render.time.frame_range or ())}",
             templated=templated,
         )
-    return BatchJob(label, render.model, shown, render, plan.indices, plan.total, templated=templated)
+    return BatchJob(label, render.model, shown, render, plan.indices, plan.total, templated=templated, step=plan.step)
 
 
 def _check_placeholders(out: str, where: str, has_anim: bool) -> None:

@@ -155,7 +155,9 @@ def run_batch(
         Overrides each job's policy for outputs that exist.
     gallery : str, optional
         A folder to write the review gallery of every job into, once all have run
-        (:func:`skinrender.review.write_batch_gallery`).
+        (:func:`skinrender.review.write_batch_gallery`). A gallery already there is replaced
+        with ``existing="overwrite"``, and with ``"skip"`` (a resumed batch) when skinrender
+        wrote it (:func:`skinrender.review.gallery.made_here`); otherwise it is refused.
     allow_outside_outputs : bool
         Accept outputs outside the manifest's folder (see :mod:`skinrender.batch.manifest`).
 
@@ -167,7 +169,8 @@ def run_batch(
     if gallery is not None:
         from skinrender.review import check_gallery_free
 
-        check_gallery_free(gallery, existing == "overwrite")  # before anything renders
+        # before anything renders; a resumed batch refreshes the gallery it made
+        check_gallery_free(gallery, existing == "overwrite", refresh=existing == "skip")
     started = time.perf_counter()
     if retries < 0:
         raise OptionError(f"--retries {retries}: must be 0 or more")
@@ -210,7 +213,7 @@ def run_batch(
     if gallery is not None:
         from skinrender.review import write_batch_gallery
 
-        write_batch_gallery(report, gallery, overwrite=existing == "overwrite")
+        write_batch_gallery(report, gallery, overwrite=existing == "overwrite", refresh=existing == "skip")
     return report
 
 

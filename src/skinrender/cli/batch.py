@@ -55,7 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--gallery",
         default=None,
         metavar="DIR",
-        help="after the batch, write a contact sheet and an HTML gallery of every job into DIR (default: none)",
+        help="after the batch, write a contact sheet and an HTML gallery of every job into DIR; with "
+        "--skip-existing, a gallery skinrender wrote there is refreshed (default: none)",
     )
 
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from skinrender.options import size
+from skinrender.cli.options import add_options, given_options
+from skinrender.options import parse_options, size
 from skinrender.terminal import printable
 
 HELP = "write a contact sheet and an HTML gallery of rendered outputs"
+SHEET_ROWS = ("thumbnail_time", "fps")  # rows of the option table the sheet takes, as render and manifests spell them
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,6 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--title", default=None, help="title of the HTML page (default: the paths given)")
     parser.add_argument("--overwrite", action="store_true", help="replace a gallery already in --out")
+    add_options(parser, SHEET_ROWS)  # --fps: of image sequences, to find the frame at --thumbnail-time
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,8 +46,17 @@ def run(args: argparse.Namespace) -> int:
         thumb_size = size(args.thumb_size)
     except ValueError as exc:
         raise OptionError(str(exc), option="thumb_size", value=args.thumb_size) from None
+    given = given_options(args)
+    values = parse_options({name: given[name] for name in SHEET_ROWS if name in given})
     page = sheet_command(
-        args.paths, args.out, columns=args.columns, thumb_size=thumb_size, title=args.title, overwrite=args.overwrite
+        args.paths,
+        args.out,
+        columns=args.columns,
+        thumb_size=thumb_size,
+        title=args.title,
+        overwrite=args.overwrite,
+        thumbnail_time=values.get("thumbnail_time"),
+        fps=None if "fps" not in values else float(values["fps"]),
     )
     print(printable(f"wrote {page}"), file=sys.stderr)
     return 0

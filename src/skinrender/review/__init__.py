@@ -3,9 +3,11 @@
 Nothing here renders or imports moderngl; it reads outputs that already exist.
 
 - :mod:`skinrender.review.items`: :class:`ReviewItem` (one output), :func:`collect_items` (find
-  videos and image sequences in folders), :func:`representative_frame`.
+  videos and image sequences in folders), :func:`representative_frame` (the frame at the item's
+  ``time``, or the next covered one when it is blank: :func:`is_blank`).
 - :mod:`skinrender.review.sheet`: :func:`write_sheet`, :func:`contact_sheet` (numpy layout).
-- :mod:`skinrender.review.gallery`: :func:`write_gallery` (``index.html``, ``sheet.png``, ``thumbs/``).
+- :mod:`skinrender.review.gallery`: :func:`write_gallery` (``index.html``, ``sheet.png``, ``thumbs/``),
+  :func:`made_here` (the page's mark, which lets a resumed batch refresh its gallery).
 - :mod:`skinrender.review.batch`: :func:`write_batch_gallery` (``skinrender batch --gallery``).
 - :mod:`skinrender.pages`: the page skeleton and escaping the golden report shares.
 """
@@ -13,11 +15,12 @@ Nothing here renders or imports moderngl; it reads outputs that already exist.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from skinrender.review.batch import batch_items, write_batch_gallery
-from skinrender.review.gallery import PAGE_NAME, SHEET_NAME, check_gallery_free, write_gallery
-from skinrender.review.items import ReviewItem, collect_items, representative_frame
+from skinrender.review.gallery import PAGE_NAME, SHEET_NAME, check_gallery_free, made_here, write_gallery
+from skinrender.review.items import ReviewItem, collect_items, is_blank, representative_frame
 from skinrender.review.sheet import DEFAULT_COLUMNS, DEFAULT_THUMB_SIZE, contact_sheet, write_sheet
 
 __all__ = [
@@ -30,6 +33,8 @@ __all__ = [
     "check_gallery_free",
     "collect_items",
     "contact_sheet",
+    "is_blank",
+    "made_here",
     "representative_frame",
     "sheet_command",
     "write_batch_gallery",
@@ -46,6 +51,8 @@ def sheet_command(
     thumb_size: tuple[int, int] = DEFAULT_THUMB_SIZE,
     title: str | None = None,
     overwrite: bool = False,
+    thumbnail_time: float | None = None,
+    fps: float | None = None,
 ) -> Path:
     """``skinrender sheet PATH... --out DIR``: the contact sheet and gallery of the outputs in ``paths``.
 
@@ -61,6 +68,14 @@ def sheet_command(
         Size of each thumbnail's box, in pixels.
     title : str, optional
         Of the page (default: the paths given).
+    thumbnail_time : float, optional
+        Seconds after each output's first frame of the frame its thumbnail shows (default: the
+        first frame). Files do not record their camera, so a turntable's front is not known
+        here: a turntable of the auto camera starts at its --view (30 degrees from the front by
+        default), facing the viewer; ``skinrender batch --gallery`` knows each job and shows
+        the frame facing the front.
+    fps : float, optional
+        Frames per second of image sequences, for ``thumbnail_time`` (default: 30); videos carry theirs.
 
     Returns
     -------
@@ -76,6 +91,6 @@ def sheet_command(
     OutputError
         The gallery cannot be written (exit 1).
     """
-    items = collect_items(paths, exclude=[out_dir])
+    items = [replace(item, time=thumbnail_time or 0.0, fps=fps) for item in collect_items(paths, exclude=[out_dir])]
     shown = title if title is not None else "skinrender review: " + " ".join(str(p) for p in paths)
     return write_gallery(items, out_dir, title=shown, columns=columns, thumb_size=thumb_size, overwrite=overwrite)

@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from skinrender.camera import facing_frame
 from skinrender.output.targets import parse_target
 from skinrender.review.gallery import write_gallery
 from skinrender.review.items import ReviewItem
 
-__all__ = ["batch_items", "render_settings", "write_batch_gallery"]
+__all__ = ["batch_items", "render_settings", "thumbnail_frame", "write_batch_gallery"]
 
 
 def _shown(value: object) -> str:
@@ -37,13 +41,27 @@ def render_settings(render: object, prefix: str = "") -> dict[str, str]:
     return settings
 
 
-def _files(job: Any) -> tuple[str, ...]:
-    """The files a job wrote: its video, or the frames of its range that exist."""
+def _files(job: Any) -> tuple[tuple[str, ...], tuple[int, ...]]:
+    """The files a job wrote, its video or the frames of its range that exist, and the frame of the
+    sequence each begins with."""
     target = parse_target(job.render.output.path, frame_count=job.total or None)
     if target.kind == "video":
-        return (target.path,) if os.path.isfile(target.path) else ()
-    frames = (target.frame_path(index) for index in range(job.first, job.last + 1))
-    return tuple(path for path in frames if os.path.isfile(path))
+        return ((target.path,), (job.first,)) if os.path.isfile(target.path) else ((), ())
+    found = [(target.frame_path(index), index) for index in range(job.first, job.last + 1)]
+    found = [(path, index) for path, index in found if os.path.isfile(path)]
+    return tuple(path for path, _ in found), tuple(index for _, index in found)
+
+
+def thumbnail_frame(job: Any) -> int:
+    """The frame of the sequence that stands for ``job`` (a BatchJob that has frames): the one at
+    its ``thumbnail_time``, else a turntable's frame facing the model's front, else the first
+    (:func:`skinrender.camera.facing_frame`); always one of the frames it renders."""
+    render = job.render
+    if render.output.thumbnail_time is None:
+        return facing_frame(render.camera, job.frames, job.total, job.step)
+    frames = np.asarray(job.frames)
+    wanted = round(render.output.thumbnail_time / job.step)
+    return int(frames[np.argmin(np.abs(frames - wanted))])  # the nearest: past the end, the last
 
 
 def batch_items(report: Any) -> list[ReviewItem]:
@@ -52,14 +70,15 @@ def batch_items(report: Any) -> list[ReviewItem]:
     The label is the job's output relative to the manifest's folder (its place in the manifest, with
     paths relative to that folder, when it failed before an output was known); settings are the render's own
     plus what the batch measured; warnings are the report's per-job ``warnings`` when it has them.
-    A job that failed keeps its error; a job whose output is missing says so.
+    A job that failed keeps its error; a job whose output is missing says so. Its thumbnail is
+    its :func:`thumbnail_frame`.
     """
     items = []
     folder = os.path.dirname(os.path.abspath(report.manifest))
     for job, entry in zip(report.jobs, report.to_json()["jobs"]):
         outcome = {key: _shown(entry[key]) for key in ("frames", "skipped", "seconds", "attempts") if key in entry}
         settings = {"job": job.source, **outcome, **({} if job.render is None else render_settings(job.render))}
-        files = () if job.render is None else _files(job)
+        files, starts = ((), ()) if job.render is None or not job.frames else _files(job)
         error = entry.get("error")
         if error is None and not files:
             error = "no output file found"
@@ -67,8 +86,21 @@ def batch_items(report: Any) -> list[ReviewItem]:
             label = Path(os.path.relpath(job.output, folder)).as_posix()
         else:
             label = job.source.replace(folder + os.sep, "")
-        items.append(ReviewItem(label, files, settings, tuple(entry.get("warnings", ())), error))
+        item = ReviewItem(label, files, settings, tuple(entry.get("warnings", ())), error)
+        if files:
+            item = replace(item, time=_shown_after(job, item.kind == "video", starts) * job.step, fps=1.0 / job.step)
+        items.append(item)
     return items
+
+
+def _shown_after(job: Any, video: bool, starts: tuple[int, ...]) -> int:
+    """Frames after its first the item of ``job`` (files that begin at frames ``starts``) shows
+    its :func:`thumbnail_frame` at: in the video, or the file of that frame of a sequence (the
+    nearest, when some are missing)."""
+    frame = thumbnail_frame(job)
+    if video:
+        return frame - starts[0]
+    return int(np.argmin(np.abs(np.asarray(starts) - frame)))
 
 
 def write_batch_gallery(report: Any, out_dir: str | Path, **layout: Any) -> Path:

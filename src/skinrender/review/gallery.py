@@ -18,6 +18,15 @@ cannot be read, an interrupt) leaves the earlier gallery exactly as it was, neve
 new pictures; only the renames, which need no space and take microseconds, come after it. The folder itself is kept rather than swapped for a new one by a rename: it is the
 user's (it may hold the renders themselves or other files, be open in a shell or served), so
 its identity, permissions and other contents stay.
+
+The page marks itself as skinrender's, in its head: ``<meta name="generator" content="skinrender
+gallery">`` (in the file itself, so no marker file can come apart from it). A resumed batch
+(``batch --skip-existing --gallery DIR``) refreshes a gallery with that mark without
+``--overwrite``, and refuses any other ``index.html``: a page of the user's is never replaced.
+
+Each thumbnail is the frame at its item's ``time`` (see :mod:`skinrender.review.items`); when
+that frame is blank, the next covered one is shown and the card says so (``blank at 2 s; showing
+2.5 s``).
 """
 
 from __future__ import annotations
@@ -29,15 +38,19 @@ from pathlib import Path
 import numpy as np
 
 from skinrender.atomic import check_replaceable, write_files
-from skinrender.errors import OutputExistsError
+from skinrender.errors import InputError, OutputExistsError
+from skinrender.inputs import open_regular
 from skinrender.output.lifecycle import make_folders, remove_empty_folders
 from skinrender.pages import document, link, text
 from skinrender.png import encode_png
 from skinrender.review.items import ReviewItem
 from skinrender.review.sheet import DEFAULT_COLUMNS, DEFAULT_THUMB_SIZE, check_layout, sheet_image, thumbnails
 
-__all__ = ["PAGE_NAME", "SHEET_NAME", "THUMBS_FOLDER", "write_gallery"]
+__all__ = ["GENERATOR", "PAGE_NAME", "SHEET_NAME", "THUMBS_FOLDER", "check_gallery_free", "made_here", "write_gallery"]
 
+GENERATOR = "skinrender gallery"  # the page's generator: the mark of a gallery skinrender may refresh
+MARK = f'<meta name="generator" content="{GENERATOR}">'
+MARK_WITHIN = 4096  # bytes at the start of the page; document() puts the mark before the title
 PAGE_NAME = "index.html"
 SHEET_NAME = "sheet.png"
 THUMBS_FOLDER = "thumbs"
@@ -69,6 +82,8 @@ def _card(item: ReviewItem, thumb: str | None, folder: Path, size: tuple[int, in
         _preview(item, thumb, folder, size),
         f"<h2>{text(item.label)}</h2>",
     ]
+    if item.note is not None:
+        parts.append(f'<p class="note">{text(item.note)}</p>')
     if item.files:
         files = (
             f"{len(item.files)} frames, {text(Path(item.files[0]).name)} to {text(Path(item.files[-1]).name)}"
@@ -86,14 +101,31 @@ def _card(item: ReviewItem, thumb: str | None, folder: Path, size: tuple[int, in
     return "".join(parts) + "</article>"
 
 
-def check_gallery_free(out_dir: str | Path, overwrite: bool) -> None:
-    """Refuse, before any work, a gallery folder that holds a gallery unless ``overwrite``, and
-    one whose page or sheet is something other than a regular file (a FIFO, a device, a folder)."""
+def made_here(page: str | Path) -> bool:
+    """Whether ``page`` is a gallery page skinrender wrote: its head carries GENERATOR."""
+    try:
+        with open_regular(page) as file:
+            head = file.read(MARK_WITHIN)
+    except (OSError, InputError):
+        return False
+    return MARK.encode() in head
+
+
+def check_gallery_free(out_dir: str | Path, overwrite: bool, refresh: bool = False) -> None:
+    """Refuse, before any work, a gallery folder that holds a gallery unless ``overwrite`` (or,
+    ``refresh``, one that skinrender wrote: :func:`made_here`), and one whose page or sheet is
+    something other than a regular file (a FIFO, a device, a folder)."""
     page = Path(out_dir) / PAGE_NAME
     for path in (page, Path(out_dir) / SHEET_NAME):
         check_replaceable(path, hint="give another folder for the gallery")
-    if not overwrite and os.path.lexists(page):
-        raise OutputExistsError(f"{page} exists; use --overwrite to replace the gallery")
+    if overwrite or not os.path.lexists(page) or (refresh and made_here(page)):
+        return
+    if refresh:
+        raise OutputExistsError(
+            f"{page} exists and is not a gallery skinrender wrote (its head lacks {MARK}); "
+            "give another folder for the gallery"
+        )
+    raise OutputExistsError(f"{page} exists; use --overwrite to replace the gallery")
 
 
 def write_gallery(
@@ -104,6 +136,7 @@ def write_gallery(
     columns: int = DEFAULT_COLUMNS,
     thumb_size: tuple[int, int] = DEFAULT_THUMB_SIZE,
     overwrite: bool = False,
+    refresh: bool = False,
 ) -> Path:
     """Write the gallery page, its thumbnails and the contact sheet into ``out_dir``.
 
@@ -112,7 +145,9 @@ def write_gallery(
     items : sequence of ReviewItem
     out_dir : str or Path
         Created if missing. A gallery already there (its ``index.html``) is one output: refused
-        unless ``overwrite``, then replaced with its ``sheet.png`` and ``thumbs/``.
+        unless ``overwrite``, or ``refresh`` and skinrender wrote it (:func:`made_here`: a resumed
+        batch refreshes its gallery, never a page of the user's), then replaced with its
+        ``sheet.png`` and ``thumbs/``.
     title : str
     columns, thumb_size
         Of the contact sheet (see :func:`skinrender.review.sheet.contact_sheet`); ``thumb_size`` also
@@ -128,12 +163,12 @@ def write_gallery(
     OptionError
         ``columns`` or ``thumb_size`` out of range.
     OutputExistsError
-        A gallery is in ``out_dir`` and ``overwrite`` is False.
+        A gallery is in ``out_dir`` and neither ``overwrite`` nor ``refresh`` allows replacing it.
     OutputError
         A file cannot be written.
     """
     check_layout(columns, thumb_size)
-    check_gallery_free(out_dir, overwrite)
+    check_gallery_free(out_dir, overwrite, refresh)
     folder = Path(out_dir)
     created = make_folders(str(folder / THUMBS_FOLDER))
     try:
@@ -168,7 +203,7 @@ def _write_all(
         f"\n{cards}\n</main>"
     )
     page = folder / PAGE_NAME
-    files.append((page, document(title, body).encode("utf-8")))
+    files.append((page, document(title, body, generator=GENERATOR).encode("utf-8")))
     write_files(files, existing="overwrite")  # the policy was applied to the page before any work
     for old in (folder / THUMBS_FOLDER).glob("[0-9][0-9][0-9][0-9]*.png"):  # an earlier, larger gallery's
         if str(old) not in thumbs:

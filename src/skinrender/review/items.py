@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import os
 import re
+import struct
 import subprocess
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,14 +21,20 @@ import numpy as np
 from skinrender.errors import InputError
 from skinrender.image_decode import open_image, read_pixels
 from skinrender.inputs import descriptor_path, open_regular
+from skinrender.options import option
 
-__all__ = ["IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "ReviewItem", "collect_items", "representative_frame"]
+__all__ = ["IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "ReviewItem", "collect_items", "is_blank", "representative_frame"]
 
 IMAGE_SUFFIXES = (".png", ".exr")
 VIDEO_SUFFIXES = (".mp4", ".webm", ".gif", ".mov")
 _FRAME_NUMBER = re.compile(r"^(.*?)(\d+)$")
 _DURATION = re.compile(r"Duration: (\d+):(\d+):(\d+(?:\.\d+)?)")
-ONE_PNG_FRAME = ["-frames:v", "1", "-f", "image2pipe", "-c:v", "png", "-pix_fmt", "rgb24", "-"]
+_RATE = re.compile(r"Video: .*?, (\d+(?:\.\d+)?) fps")
+PNG_FRAMES = ["-f", "image2pipe", "-c:v", "png", "-pix_fmt", "rgb24", "-"]
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+BLANK_LEVELS = 2  # a frame whose pixels all lie this close to one colour (of 255) is blank
+BLANK_SEARCH = 64  # frames looked at for a covered one, the blank one included
+DEFAULT_FPS = float(option("fps").default_value)
 FFMPEG_TIMEOUT = 60.0  # seconds for one probe or frame grab; a local file takes well under one
 
 
@@ -46,6 +53,14 @@ class ReviewItem:
     warnings : tuple of str
     error : str or None
         Why the output is missing or incomplete.
+    time : float
+        Seconds after its first frame of the frame its thumbnail shows (0: the first frame).
+    fps : float, optional
+        Frames per second of an image sequence, to find the frame at ``time`` (default: the
+        render's default, 30); a video's own rate is read from the file.
+    note : str or None
+        What the page says about the thumbnail: that the frame at ``time`` was blank and which
+        one is shown instead (set by :func:`skinrender.review.sheet.thumbnails`).
     """
 
     label: str
@@ -53,6 +68,9 @@ class ReviewItem:
     settings: dict[str, str] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     error: str | None = None
+    time: float = 0.0
+    fps: float | None = None
+    note: str | None = None
 
     @property
     def kind(self) -> str:
@@ -62,11 +80,50 @@ class ReviewItem:
         return "video" if Path(self.files[0]).suffix.lower() in VIDEO_SUFFIXES else "images"
 
     @property
+    def frame_rate(self) -> float:
+        """``fps``, or the render's default frame rate."""
+        return DEFAULT_FPS if self.fps is None else self.fps
+
+    @property
+    def shown_index(self) -> int:
+        """The frame of a sequence at ``time`` (the last one when it ends sooner); 0 for a video."""
+        return 0 if self.kind == "video" else min(round(self.time * self.frame_rate), len(self.files) - 1)
+
+    @property
     def shown_file(self) -> str:
-        """The file the thumbnail comes from: the video, or the middle frame of a sequence."""
+        """The file the thumbnail comes from: the video, or the frame of a sequence at ``time``."""
         if not self.files:
             raise ValueError(f"{self.label}: no files")
-        return self.files[0] if self.kind == "video" else self.files[len(self.files) // 2]
+        return self.files[self.shown_index]
+
+
+def is_blank(image: np.ndarray) -> bool:
+    """Whether nothing is covered in ``image`` (H, W, 4) uint8: it is transparent everywhere, or one
+    colour everywhere (the background alone), every pixel within BLANK_LEVELS of the median colour
+    (a lossy video's background wavers by a level or two)."""
+    if int(image[..., 3].max()) <= BLANK_LEVELS:
+        return True
+    pixels = image.reshape(-1, image.shape[-1]).astype(np.int16)
+    return int(np.abs(pixels - np.median(pixels, axis=0)).max()) <= BLANK_LEVELS
+
+
+def _seconds(frame: int, fps: float | None) -> str:
+    return f"frame {frame}" if fps is None else f"{round(frame / fps, 3):g} s"
+
+
+def _blank_note(wanted: int, shown: int | None, fps: float | None, searched: int) -> str:
+    """The page's flag: ``blank at 2 s; showing 2.5 s``, or that none of the frames searched is covered."""
+    if shown is not None:
+        return f"blank at {_seconds(wanted, fps)}; showing {_seconds(shown, fps)}"
+    if searched <= 1:
+        return "blank: nothing is covered"
+    return f"blank at {_seconds(wanted, fps)}, and so are the {searched - 1} frames after it"
+
+
+def _with_alpha(rgb: np.ndarray) -> np.ndarray:
+    if rgb.shape[2] == 4:
+        return rgb
+    return np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=2)
 
 
 def _ffmpeg(path: str, arguments: list[str], keep: int) -> subprocess.CompletedProcess:
@@ -86,50 +143,119 @@ def _ffmpeg(path: str, arguments: list[str], keep: int) -> subprocess.CompletedP
         raise InputError(f"{path}: ffmpeg took more than {FFMPEG_TIMEOUT:g} s to read a frame") from None
 
 
-def _video_frame(path: str) -> np.ndarray:
-    """The frame in the middle of a video's duration, as (H, W, 4) uint8 (opaque).
+class _Video:
+    """A video opened and checked once; ffmpeg reads it through its descriptor, so a FIFO or a
+    device named ``.mp4`` is refused, not waited on."""
 
-    The middle rather than the first frame: clips often start in a neutral or blend-in pose.
-    ffmpeg prints the duration when it opens the file; a video without one (or whose middle
-    cannot be reached) is shown by its first frame. ffmpeg reads the file opened and checked
-    here, through its descriptor: a FIFO or a device named ``.mp4`` is refused, not waited on.
-    """
+    def __init__(self, path: str, file) -> None:
+        self.path, self.fd = path, file.fileno()
+        self.source = f"file:{descriptor_path(file)}"  # "file:": a ':' in a name is never taken for a protocol
+        described = _ffmpeg(path, ["-i", self.source], self.fd).stderr.decode(
+            errors="replace"
+        )  # no output: a description
+        duration, rate = _DURATION.search(described), _RATE.search(described)
+        self.seconds = (
+            0.0 if duration is None else sum(float(x) * 60**i for i, x in enumerate(reversed(duration.groups())))
+        )
+        self.fps = float(rate.group(1)) if rate is not None and float(rate.group(1)) > 0 else None
 
-    def fail(reason: str) -> InputError:
-        return InputError(f"{path}: not a readable video ({reason})")
+    def fail(self, reason: str) -> InputError:
+        return InputError(f"{self.path}: not a readable video ({reason})")
 
-    with open_regular(path) as file:
-        source = f"file:{descriptor_path(file)}"  # "file:": a ':' in a name is never taken for a protocol
-        probe = _ffmpeg(path, ["-i", source], file.fileno())  # no output named: ffmpeg describes the input
-        duration = _DURATION.search(probe.stderr.decode(errors="replace"))
-        seconds = 0.0 if duration is None else sum(float(x) * 60**i for i, x in enumerate(reversed(duration.groups())))
-        for seek in ([seconds / 2] if seconds > 0 else []) + [0.0]:
-            grab = _ffmpeg(path, ["-v", "error", "-ss", f"{seek:.3f}", "-i", source, *ONE_PNG_FRAME], file.fileno())
-            if grab.returncode == 0 and grab.stdout:
-                with open_image(grab.stdout, ("PNG",), fail) as image:
-                    rgb = read_pixels(image, fail, mode="RGB")
-                return np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=2)
-    reason = grab.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no frames"]
-    raise fail(reason[0])
+    def frames(self, frame: int, count: int) -> list[np.ndarray]:
+        """Up to ``count`` frames from frame ``frame`` on (as (H, W, 4) uint8, opaque), in one run of ffmpeg."""
+        # ffmpeg keeps the frames at or after the seek: half a frame early lands on ``frame`` itself
+        seek = 0.0 if self.fps is None or frame <= 0 else (frame - 0.5) / self.fps
+        grab = _ffmpeg(
+            self.path,
+            ["-v", "error", "-ss", f"{seek:.6f}", "-i", self.source, "-frames:v", str(count), *PNG_FRAMES],
+            self.fd,
+        )
+        if grab.returncode != 0:
+            reason = grab.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no frames"]
+            raise self.fail(reason[0])
+        pictures = []
+        for data in _png_files(grab.stdout):
+            with open_image(data, ("PNG",), self.fail) as image:
+                pictures.append(_with_alpha(read_pixels(image, self.fail, mode="RGB")))
+        return pictures
 
 
-def representative_frame(item: ReviewItem) -> np.ndarray:
-    """The picture that stands for ``item``: (H, W, 4) uint8 sRGB, straight alpha.
+def _png_files(stream: bytes) -> Iterator[bytes]:
+    """The whole PNG files of a stream of them, one after another (ffmpeg's image2pipe), found by
+    their chunks' lengths up to each IEND chunk; a cut-off last file is left out."""
+    start = 0
+    while stream.startswith(_PNG_SIGNATURE, start):
+        at, kind = start + len(_PNG_SIGNATURE), b""
+        while at + 8 <= len(stream):
+            (length,) = struct.unpack_from(">I", stream, at)
+            kind, at = stream[at + 4 : at + 8], at + 12 + length  # length, type, data, CRC
+            if kind == b"IEND":
+                break
+        if at > len(stream) or kind != b"IEND":
+            return
+        yield stream[start:at]
+        start = at
+
+
+def _video_frame(item: ReviewItem) -> tuple[np.ndarray, str | None]:
+    """The frame of a video at ``item.time``, or the next covered one (see :func:`representative_frame`)."""
+    with open_regular(item.files[0]) as file:
+        video = _Video(item.files[0], file)
+        wanted = 0 if video.fps is None else round(item.time * video.fps)
+        if video.seconds > 0 and video.fps is not None:
+            wanted = min(wanted, max(round(video.seconds * video.fps) - 1, 0))
+        first = video.frames(wanted, 1)
+        if not first:  # a seek past the end (a duration ffmpeg misjudged) finds nothing
+            wanted, first = 0, video.frames(0, 1)
+        if not first:
+            raise video.fail("no frames")
+        if not is_blank(first[0]):
+            return first[0], None
+        later = list(enumerate(video.frames(wanted, BLANK_SEARCH), wanted))[1:]
+        if wanted > 0 and len(later) < BLANK_SEARCH - 1:  # the end came first: on from the start, as a turntable turns
+            later += list(enumerate(video.frames(0, min(BLANK_SEARCH - 1 - len(later), wanted))))
+    for frame, picture in later:
+        if not is_blank(picture):
+            return picture, _blank_note(wanted, frame, video.fps, len(later) + 1)
+    return first[0], _blank_note(wanted, None, video.fps, len(later) + 1)
+
+
+def _image(path: str) -> np.ndarray:
+    from skinrender.golden import load_image
+
+    return _with_alpha(load_image(path))
+
+
+def _sequence_frame(item: ReviewItem) -> tuple[np.ndarray, str | None]:
+    """The frame of a sequence at ``item.time``, or the next covered one (see :func:`representative_frame`)."""
+    wanted, count = item.shown_index, len(item.files)
+    first = _image(item.files[wanted])
+    if not is_blank(first):
+        return first, None
+    searched = min(BLANK_SEARCH, count)
+    for offset in range(1, searched):
+        index = (wanted + offset) % count
+        picture = _image(item.files[index])
+        if not is_blank(picture):
+            return picture, _blank_note(wanted, index, item.frame_rate, searched)
+    return first, _blank_note(wanted, None, item.frame_rate, searched)
+
+
+def representative_frame(item: ReviewItem) -> tuple[np.ndarray, str | None]:
+    """The picture that stands for ``item``, (H, W, 4) uint8 sRGB, straight alpha, and its note.
+
+    It is the frame at ``item.time``. When that frame is blank (:func:`is_blank`: nothing is
+    covered, a model out of view or not drawn), the next covered one of the following
+    BLANK_SEARCH - 1 frames is shown instead, going on from the first frame after the last one,
+    and the note says so; it is None when the frame at ``item.time`` is shown.
 
     Raises
     ------
     InputError
         The file is missing or cannot be decoded.
     """
-    path = item.shown_file
-    if item.kind == "video":
-        return _video_frame(path)
-    from skinrender.golden import load_image
-
-    image = load_image(path)
-    if image.shape[2] == 3:
-        image = np.concatenate([image, np.full(image.shape[:2] + (1,), 255, np.uint8)], axis=2)
-    return image
+    return _video_frame(item) if item.kind == "video" else _sequence_frame(item)
 
 
 def _groups(folder: Path, names: Iterable[str]) -> list[tuple[str, list[str]]]:

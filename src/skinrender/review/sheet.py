@@ -83,18 +83,21 @@ def _checkerboard(height: int, width: int) -> np.ndarray:
     return np.where((rows + columns) % 2 == 0, *CHECKER_LEVELS).astype(np.float32)[..., None]
 
 
-def thumbnail(item: ReviewItem, box: tuple[int, int]) -> np.ndarray:
-    """``item``'s representative frame fitted into ``box`` over a checkerboard: (h, w, 3) uint8."""
-    premultiplied = fit(representative_frame(item), box)
+def thumbnail(item: ReviewItem, box: tuple[int, int]) -> tuple[np.ndarray, str | None]:
+    """``item``'s representative frame fitted into ``box`` over a checkerboard, (h, w, 3) uint8, and
+    its note (:func:`~skinrender.review.items.representative_frame`)."""
+    frame, note = representative_frame(item)
+    premultiplied = fit(frame, box)
     checker = _checkerboard(*premultiplied.shape[:2])
     over = premultiplied[..., :3] + checker * (1.0 - premultiplied[..., 3:] / 255.0)
-    return np.round(over).astype(np.uint8)
+    return np.round(over).astype(np.uint8), note
 
 
 def thumbnails(items: Sequence[ReviewItem], box: tuple[int, int]) -> tuple[list[ReviewItem], list[np.ndarray | None]]:
     """The thumbnail of each item (None when it has no file).
 
-    An output that cannot be decoded does not stop the review: its item comes back with ``error``
+    An item whose frame was blank comes back with its ``note`` saying which frame is shown. An
+    output that cannot be decoded does not stop the review: its item comes back with ``error``
     saying why, and no thumbnail, so the sheet and page show it as failed.
     """
     checked, pictures = [], []
@@ -102,7 +105,8 @@ def thumbnails(items: Sequence[ReviewItem], box: tuple[int, int]) -> tuple[list[
         picture = None
         if item.kind != "none":
             try:
-                picture = thumbnail(item, box)
+                picture, note = thumbnail(item, box)
+                item = dataclasses.replace(item, note=note)
             except InputError as exc:
                 item = dataclasses.replace(item, error=str(exc) if item.error is None else f"{item.error}; {exc}")
         checked.append(item)

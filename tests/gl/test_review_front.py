@@ -1,0 +1,72 @@
+"""A turntable batch's gallery tile shows the model's front, rendered for real.
+
+The model is a grey box with a red panel on its +Z face (its front: no skin, so ``--front auto``
+keeps +Z): the panel is seen only from the front half of the orbit, most of it head-on. The tile
+must be the frame that shows the most red, and that frame is the one the turntable's azimuth puts
+at the front; the middle frame, which galleries showed before, sees the back and no red at all.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pygltflib as g
+import pytest
+
+from fixtures.builders import Builder, save
+from skinrender.batch import run_batch
+
+pytestmark = pytest.mark.gl
+
+FRAMES = 12  # one turn from azimuth 30: frame i is at 30 + 30 i degrees, frame 11 at 360, the front
+
+
+def _box(b: Builder, lo: tuple[float, float, float], hi: tuple[float, float, float], material: int) -> g.Primitive:
+    """An axis-aligned box, faces wound counter-clockwise seen from outside."""
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], np.float32)
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]  # -x +x -y +y -z +z
+    indices = np.array([[a, b_, c, a, c, d] for a, b_, c, d in faces], np.uint16).reshape(-1)
+    return g.Primitive(
+        attributes=g.Attributes(POSITION=b.accessor(corners, "VEC3", minmax=True)),
+        indices=b.accessor(indices, "SCALAR", ctype=5123),
+        material=material,
+    )
+
+
+def front_marked_box() -> g.GLTF2:
+    b = Builder()
+    b.gltf.materials = [
+        g.Material(pbrMetallicRoughness=g.PbrMetallicRoughness(baseColorFactor=[0.5, 0.5, 0.5, 1.0])),
+        g.Material(pbrMetallicRoughness=g.PbrMetallicRoughness(baseColorFactor=[1.0, 0.0, 0.0, 1.0])),
+    ]
+    body = _box(b, (-0.5, 0.0, -0.3), (0.5, 2.0, 0.3), 0)
+    panel = _box(b, (-0.3, 0.8, 0.3), (0.3, 1.6, 0.35), 1)  # on the +Z face
+    b.gltf.meshes = [g.Mesh(name="marked", primitives=[body, panel])]
+    b.gltf.nodes = [g.Node(name="box", mesh=0)]
+    b.gltf.scenes = [g.Scene(nodes=[0])]
+    return b.finish()
+
+
+def _red(image: np.ndarray) -> int:
+    rgb = image[..., :3].astype(np.int16)
+    return int(((rgb[..., 0] > 150) & (rgb[..., 1] < 80) & (rgb[..., 2] < 80)).sum())
+
+
+def test_a_turntable_gallery_tile_shows_the_front(gl_ctx, tmp_path: Path):
+    save(front_marked_box(), tmp_path, "box")
+    (tmp_path / "m.toml").write_text(
+        f'[defaults]\nsize = "64x64"\nmsaa = 0\nshade = "unlit"\nframes = {FRAMES}\nturntable = true\n\n'
+        '[[job]]\nmodel = "box.glb"\nout = "spin/"\n'
+    )
+    report = run_batch(str(tmp_path / "m.toml"), workers=1, gallery=str(tmp_path / "review"))
+    assert report.outcomes[0].error is None
+    frames = [iio.imread(tmp_path / "spin" / f"frame_{k:04d}.png") for k in range(FRAMES)]
+    reds = [_red(frame) for frame in frames]
+    assert int(np.argmax(reds)) == FRAMES - 1 and reds[FRAMES // 2] == 0  # the front head-on; the back
+    # 64x64 frames in 256x144 boxes: scale 2.25, so tile pixel i shows frame pixel floor(i * 64 / 144)
+    nearest = np.arange(144) * 64 // 144
+    tile = iio.imread(tmp_path / "review" / "thumbs" / "0000.png")
+    np.testing.assert_array_equal(tile, frames[FRAMES - 1][..., :3][nearest][:, nearest])
+    assert 'class="note"' not in (tmp_path / "review" / "index.html").read_text()  # a covered frame
