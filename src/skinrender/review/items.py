@@ -4,6 +4,10 @@ A folder given to :func:`collect_items` is searched recursively: each video is o
 image sequence (files that differ only in a trailing frame number, ``frame_0000.png``,
 ``frame_0001.png``, ...) is one item. Hidden files, such as the temporary files of writes in
 progress, are ignored.
+
+An item's thumbnail is its frame at ``time`` seconds after its first (0 unless a batch or
+``--thumbnail-time`` says otherwise; see :func:`representative_frame`): the first frame rather
+than the middle one, which is the back view of a one-turn turntable.
 """
 
 from __future__ import annotations
@@ -150,9 +154,8 @@ class _Video:
     def __init__(self, path: str, file) -> None:
         self.path, self.fd = path, file.fileno()
         self.source = f"file:{descriptor_path(file)}"  # "file:": a ':' in a name is never taken for a protocol
-        described = _ffmpeg(path, ["-i", self.source], self.fd).stderr.decode(
-            errors="replace"
-        )  # no output: a description
+        probe = _ffmpeg(path, ["-i", self.source], self.fd)  # no output named: ffmpeg describes the input
+        described = probe.stderr.decode(errors="replace")
         duration, rate = _DURATION.search(described), _RATE.search(described)
         self.seconds = (
             0.0 if duration is None else sum(float(x) * 60**i for i, x in enumerate(reversed(duration.groups())))
