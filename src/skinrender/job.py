@@ -92,6 +92,7 @@ class OutputSpec:
     pad: bool = False  # pad odd sizes for video instead of refusing
     first_number: int = _default("first_number")  # the number of frame 0 on disk (image sequences)
     existing: ExistingPolicy = "refuse"  # neither --overwrite nor --skip-existing
+    thumbnail_time: float | None = None  # the review's frame, seconds into the render (None: review.batch picks)
 
 
 @dataclass(frozen=True)
