@@ -7,6 +7,7 @@
         + InputFileError              a path that is missing, unreadable or not a regular file
         + GltfLoadError               not glTF/GLB, bad JSON, truncated chunk, missing or unsafe URI
         + GltfValidationError         carries issues: list of (json_path, message)
+        + BvhLoadError                a BVH file that is malformed or truncated (carries the line)
         + UnsupportedFeatureError     an extensionsRequired entry skinrender does not implement
         + ResourceLimitError          the file asks for more than a configured limit allows
         + AnimationNotFoundError      carries name and the available clips
@@ -30,6 +31,7 @@ from typing import Literal
 
 __all__ = [
     "AnimationNotFoundError",
+    "BvhLoadError",
     "ContextCreationError",
     "EnvironmentFileError",
     "GltfLoadError",
@@ -107,6 +109,17 @@ class GltfValidationError(InputError):
         else:
             message = f"{path}: {len(self.issues)} problems:\n" + "\n".join(shown)
         super().__init__(message)
+
+
+class BvhLoadError(InputError):
+    """The file cannot be read as BVH motion capture; ``line`` is where (1-based), None for the
+    whole file."""
+
+    def __init__(self, path: str, line: int | None, reason: str) -> None:
+        super().__init__(f"{path}: {reason}" if line is None else f"{path}: line {line}: {reason}")
+        self.path = path
+        self.line = line
+        self.reason = reason
 
 
 class UnsupportedFeatureError(InputError):

@@ -1,4 +1,5 @@
-"""Opening a model: a glTF file, or the embedded dancer when none is named."""
+"""Opening a model: a glTF file, a BVH file (as a generated figure), or the embedded dancer when none
+is named; and opening another file for its clips."""
 
 from __future__ import annotations
 
@@ -7,18 +8,31 @@ from contextlib import contextmanager
 from importlib import resources
 
 from skinrender.asset import Asset
+from skinrender.bvh import figure_asset, is_bvh, load_bvh
 from skinrender.gltf import load_asset
 from skinrender.limits import Limits
 
-__all__ = ["dancer_path", "load_model", "model_label"]
+__all__ = ["dancer_path", "load_clip_source", "load_model", "model_label"]
 
 
 def load_model(model: str | None, limits: Limits | None = None) -> Asset:
-    """Load ``model``, or the embedded dancer when it is None."""
+    """Load ``model``, or the embedded dancer when it is None. A ``.bvh`` file is the generated
+    figure of its joints (:func:`skinrender.bvh.figure_asset`), playing its motion."""
     if model is not None:
+        if is_bvh(model):
+            limits = Limits() if limits is None else limits
+            return figure_asset(load_bvh(model, limits), limits)
         return load_asset(model, limits=limits)
     with dancer_path() as path:
         return load_asset(path, limits=limits)
+
+
+def load_clip_source(path: str, limits: Limits | None = None) -> Asset:
+    """The file a timeline takes clips from: a glTF file, or a ``.bvh`` file's joints and motion as
+    they are in the file (no figure, not stood up)."""
+    if is_bvh(path):
+        return load_bvh(path, Limits() if limits is None else limits)
+    return load_asset(path, limits=limits)
 
 
 @contextmanager

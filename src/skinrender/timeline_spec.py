@@ -3,11 +3,14 @@
 Shorthand (``--anim``, ``--timeline``)::
 
     hip-hop@0, rumba@3+0.5, moves/wave.glb:Wave@6+1     [FILE.glb:]NAME[@START[+BLEND]]; NAME or #INDEX
+    walk.bvh@0, run.bvh:0@3+0.5                         FILE.bvh[:0][@START[+BLEND]]: its one motion
 
 Entries are split on ',' and each entry on its last '@', so clip names may contain spaces, '-',
-':', '|', '.' or '@' (but not ','; use a file for those). A prefix ending in ``.glb:`` or
-``.gltf:`` names another file whose clip is played on this model, matched by node name; a
-relative path there is relative to the current folder.
+':', '|', '.' or '@' (but not ','; use a file for those). A prefix ending in ``.glb:``, ``.gltf:``
+or ``.bvh:`` names another file whose clip is played on this model, matched by node name; a
+relative path there is relative to the current folder. A BVH file holds one clip: ``walk.bvh``,
+``walk.bvh:0`` (and in files, ``file = "walk.bvh"`` without ``anim``) name it. A whole ``--anim``
+value ending in ``.bvh`` is that file alone, whatever characters its path holds.
 
 A file (``.toml`` or ``.json``) has ``[[clip]]`` tables (the base layer), optional ``[[layer]]``
 tables, each with its own ``[[layer.clip]]`` tables, an optional ``root_motion`` and an optional
@@ -39,9 +42,11 @@ from skinrender.anim.layers import MODES, Layer
 from skinrender.anim.rootmotion import skin_joint_named
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset, Channel, Clip
+from skinrender.bvh import is_bvh
 from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineError
-from skinrender.gltf import Limits, load_asset
 from skinrender.inputs import open_regular
+from skinrender.limits import Limits
+from skinrender.loading import load_clip_source
 from skinrender.options import ROOT_MOTIONS
 
 if sys.version_info >= (3, 11):
@@ -64,6 +69,7 @@ MAX_FILE_BYTES = 4 * 1024**2
 REST_TOLERANCE_DEGREES = 10.0  # rest rotations of name-matched joints further apart than this draw a warning
 GRAMMAR = (
     'Timeline grammar: [FILE.glb:]NAME[@START[+BLEND]], ... in seconds, e.g. "hip-hop@0, rumba@3+0.5, flair@6+1";\n'
+    "  FILE.bvh[:0] plays a BVH file's motion.\n"
     "  NAME is a clip name or #INDEX, START (default 0) must not decrease, BLEND >= 0 (default 0: a cut).\n"
     "  Files (.toml/.json): [[clip]] tables with keys anim, start (default 0), blend, ease (linear|smoothstep),\n"
     "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file;\n"
@@ -73,7 +79,8 @@ GRAMMAR = (
 )
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _WHEN = re.compile(rf"\s*(?P<start>{_NUMBER})\s*(?:\+\s*(?P<blend>{_NUMBER})\s*)?")
-_FILE_PREFIX = re.compile(r"(?P<file>.+?\.(?:glb|gltf)):(?P<name>.+)", re.IGNORECASE | re.DOTALL)
+_FILE_PREFIX = re.compile(r"(?P<file>.+?\.(?:glb|gltf|bvh)):(?P<name>.+)", re.IGNORECASE | re.DOTALL)
+BVH_CLIP_NAMES = ("", "0", "#0")  # besides the file's stem: how an entry names a BVH file's one clip
 
 
 def _fail(entry: str, problem: str) -> TimelineError:
@@ -102,10 +109,14 @@ def resolve_clip(clips: Sequence[Clip], name_or_index: str, path: str) -> Clip:
 
 
 def split_file_prefix(name: str, clips: Sequence[Clip]) -> tuple[str | None, str]:
-    """``"moves/wave.glb:Wave"`` -> ``("moves/wave.glb", "Wave")``; a clip of this model named
-    exactly ``name`` wins over the prefix reading."""
+    """``"moves/wave.glb:Wave"`` -> ``("moves/wave.glb", "Wave")``, ``"walk.bvh"`` ->
+    ``("walk.bvh", "0")``; a clip of this model named exactly ``name`` wins over the prefix reading."""
+    if any(c.name == name for c in clips):
+        return None, name
+    if is_bvh(name):
+        return name, "0"
     match = _FILE_PREFIX.fullmatch(name)
-    if match is None or any(c.name == name for c in clips):
+    if match is None:
         return None, name
     return match["file"], match["name"]
 
@@ -134,9 +145,9 @@ class _Resolver:
             return resolve_clip(self.asset.clips, anim, self.asset.path).index
         path = os.path.normpath(os.path.join(folder, file))
         if path not in self.loaded:
-            self.loaded[path] = load_asset(path, limits=self.limits)
+            self.loaded[path] = load_clip_source(path, limits=self.limits)
         other = self.loaded[path]
-        clip = resolve_clip(other.clips, anim, path)
+        clip = _bvh_clip(other, anim, path) if is_bvh(path) else resolve_clip(other.clips, anim, path)
         key = (path, clip.index)
         if key not in self.remapped:
             self.remapped[key] = len(self.table)
@@ -144,6 +155,8 @@ class _Resolver:
         return self.remapped[key]
 
     def _remap(self, clip: Clip, other: Asset, path: str, file: str) -> Clip:
+        """The one place a clip of another file (glTF or BVH) is applied to this model: today by
+        node name (DESIGN 4b)."""
         nodes = self.asset.nodes
         kept: list[Channel] = []
         sources: list[int] = []  # the node each kept channel animates in the other file
@@ -212,6 +225,16 @@ class _Resolver:
         """(N,) bool: the nodes named and all their descendants."""
         roots = [i for name in names for i in self.nodes_named(name, where)]
         return subtree_mask(self.asset.nodes, np.array(roots, dtype=np.int64))
+
+
+def _bvh_clip(other: Asset, anim: str, path: str) -> Clip:
+    """A BVH file's one clip, named ``""``, ``0``, ``#0`` or by the file's stem."""
+    if not other.clips:
+        raise TimelineError(f"{path}: has no motion (Frames: 0), so it cannot be played")
+    clip = other.clips[0]
+    if anim.strip() not in BVH_CLIP_NAMES + (clip.name,):
+        raise TimelineError(f"{path}: a BVH file holds one motion, so name it {path} or {path}:0 (got {anim!r})")
+    return clip
 
 
 def _check_entries(
@@ -372,10 +395,10 @@ def _entries(
         unknown = sorted(set(table) - set(keys))
         if unknown:
             raise _fail(label, f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(keys)}")
-        anim = table.get("anim")
+        file = table.get("file")
+        anim = table.get("anim", "0" if isinstance(file, str) and is_bvh(file) else None)
         if not isinstance(anim, str):
             raise _fail(label, f"'anim' must be a clip name or '#INDEX' string, got {anim!r}")
-        file = table.get("file")
         if file is not None and not isinstance(file, str):
             raise _fail(label, f"'file' must be a path string, got {file!r}")
         entry = TimelineEntry(
@@ -451,7 +474,12 @@ def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None)
 
 
 def timeline_from_option(value: str, asset: Asset, *, limits: Limits | None = None) -> Timeline:
-    """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, else the shorthand."""
+    """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, a ``.bvh`` file's motion
+    (the whole value is the path), else the shorthand."""
     if Path(value).suffix.lower() in (".toml", ".json"):
         return load_timeline_file(value, asset, limits=limits)
+    if is_bvh(value) and not any(c.name == value for c in asset.clips):
+        resolver = _Resolver(asset, limits)
+        entry = TimelineEntry(clip=resolver.clip("0", value, "."), start=0.0, blend=0.0)
+        return Timeline((entry,), clips=tuple(resolver.table), warnings=tuple(resolver.warnings))
     return parse_timeline(value, asset, limits=limits)

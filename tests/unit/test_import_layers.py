@@ -35,7 +35,7 @@ FLOORS = {
         "atomic",
         "png",
     },
-    "stages": {"gltf", "anim", "camera", "output", "renderer", "golden"},
+    "stages": {"gltf", "bvh", "anim", "camera", "output", "renderer", "golden"},
     "assembly": {
         "drawlist",
         "facing",
@@ -119,6 +119,10 @@ def test_only_the_renderer_imports_moderngl(path):
         (
             "skinrender.gltf",
             ("skinrender.anim", "skinrender.renderer", "skinrender.cli", "skinrender.batch", "moderngl"),
+        ),
+        (
+            "skinrender.bvh",
+            ("skinrender.gltf", "skinrender.anim", "skinrender.renderer", "skinrender.cli", "moderngl"),
         ),
         ("skinrender.job", ("skinrender.gltf", "skinrender.anim", "skinrender.renderer", "skinrender.cli")),
         ("skinrender.output", ("skinrender.gltf", "skinrender.anim", "skinrender.renderer", "moderngl")),

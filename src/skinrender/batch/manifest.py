@@ -9,6 +9,7 @@
     [[job]]
     model = "characters/*.glb"          # a path or a glob (one job per file, sorted)
     anim = "*"                          # every clip; or a name, '#2'; or timeline = "a@0, b@2+0.5"
+                                        # or BVH files: "mocap/*.bvh" (one output per file)
     out = "renders/{model}-{anim}.mp4"  # {model}: file stem, {anim}: clip name, filesystem-safe
 
 Any render option is a key, by its long name without dashes. Relative paths (model, out, a
@@ -40,6 +41,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from skinrender.asset import Asset
+from skinrender.bvh import is_bvh
 from skinrender.errors import InputError, InputFileError, OptionError
 from skinrender.inputs import read_regular
 from skinrender.job import RenderJob
@@ -274,13 +276,16 @@ def _expand(values: dict, folder: str, prefix: str, models: _LastModel) -> list[
         environment = os.path.join(folder, os.path.expanduser(template.lighting.environment))
         template = replace(template, lighting=replace(template.lighting, environment=environment))
     templated = any(name is not None for _, name, _, _ in string.Formatter().parse(out))
+    anim = values.get("anim")
+    motions = _file_paths(anim, folder, where, "anim") if isinstance(anim, str) and is_bvh(anim) else None
     jobs = []
-    for model in _model_paths(values.get("model"), folder, where):
+    for model in _file_paths(values.get("model"), folder, where, "model"):
         stem = DANCER_STEM if model is None else _stem(model)
         label = f"{prefix} ({model or DANCER_STEM})"
         try:
             asset = models.get(model, template.limits)
-            specs = _clip_specs(asset, values.get("anim"), timeline)
+            # A BVH file's one motion, named {anim} by the file's stem.
+            specs = [(m, _stem(m)) for m in motions if m] if motions is not None else _clip_specs(asset, anim, timeline)
         except InputError as exc:
             jobs.append(BatchJob(label, model, values.get("anim") or timeline, None, error=str(exc)))
             continue
@@ -339,17 +344,18 @@ def _check_placeholders(out: str, where: str, has_anim: bool) -> None:
             raise OptionError(f"{where}: key 'out' {out!r}: {{anim}} names a clip, but this job plays a timeline")
 
 
-def _model_paths(model: str | None, folder: str, where: str) -> Sequence[str | None]:
-    if model is None:
+def _file_paths(given: str | None, folder: str, where: str, key: str) -> Sequence[str | None]:
+    """The files a ``model`` (or BVH ``anim``) key names: a path or a glob, relative to ``folder``."""
+    if given is None:
         return [None]
-    pattern = os.path.join(folder, os.path.expanduser(model))
-    if glob.has_magic(model):
+    pattern = os.path.join(folder, os.path.expanduser(given))
+    if glob.has_magic(given):
         found = sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
         if not found:
-            raise OptionError(f"{where}: key 'model': {model!r} matches no files (in {folder})")
+            raise OptionError(f"{where}: key {key!r}: {given!r} matches no files (in {folder})")
         return found
     if not os.path.isfile(pattern):
-        raise OptionError(f"{where}: key 'model': file {pattern} not found")
+        raise OptionError(f"{where}: key {key!r}: file {pattern} not found")
     return [pattern]
 
 

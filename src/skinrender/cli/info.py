@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from skinrender.asset import Asset
+from skinrender.bvh import Motion, is_bvh, read_bvh
 from skinrender.cli.options import add_options, given_options
 from skinrender.terminal import printable
 
@@ -29,6 +30,8 @@ def run(args: argparse.Namespace) -> int:
     job = RenderJob.from_options(given_options(args))
     asset = load_model(job.model, job.limits)
     info = describe(asset, model_label(asset, job.model))
+    if job.model is not None and is_bvh(job.model):
+        info["motion"] = describe_motion(read_bvh(job.model, job.limits))
     if args.gl:
         from skinrender.renderer import RenderDevice
 
@@ -122,6 +125,18 @@ def describe(asset: Asset, label: str) -> dict:
     }
 
 
+def describe_motion(motion: Motion) -> dict:
+    """A BVH file's joints (in file order, End Sites left out), frames and rate."""
+    return {
+        "joints": [name for name, end in zip(motion.names, motion.end_site) if not end],
+        "end_sites": int(motion.end_site.sum()),
+        "channels": len(motion.channel_node),
+        "frames": motion.frame_count,
+        "frame_time": motion.frame_time,
+        "fps": round(1.0 / motion.frame_time, 6),
+    }
+
+
 def format_text(info: dict) -> str:
     """The text form of :func:`describe`, every name in it escaped for the terminal (a name is
     whatever the file's author wrote: ``ESC]52`` would write the clipboard)."""
@@ -178,6 +193,16 @@ def format_text(info: dict) -> str:
         )
     if info["extensions"]:
         lines.append("extensions: " + ", ".join(info["extensions"]))
+    motion = info.get("motion")
+    if motion is not None:
+        lines.append(
+            f"motion (BVH): {len(motion['joints'])} joints and {motion['end_sites']} End Sites, "
+            f"{motion['frames']} frames at {motion['fps']:g} fps (Frame Time {motion['frame_time']:g} s), "
+            f"{motion['channels']} channels"
+        )
+        lines += textwrap.wrap(
+            ", ".join(motion["joints"]), JOINTS_WIDTH, initial_indent="      joints: ", subsequent_indent=" " * 14
+        )
     for w in info["warnings"]:
         lines.append(f"warning: {w}")
     return "\n".join(lines)
