@@ -23,6 +23,7 @@ SCRIPTS = sorted(BENCHMARKS.glob("bench_*.py"))
 TABLES = {
     "bench_anim.py": ("ns/(node*frame)", "generated 16 joints, 3-entry timeline"),
     "bench_batch.py": ("outputs identical", "separate skinrender commands", "speed-up:"),
+    "bench_bvh.py": ("| frames | joints | file MB | parse s | parse CPU s | load s | load CPU s |", "| 1,000 | 24 |"),
     "bench_budgets.py": ("| case | asked for before | bound | outcome | peak above baseline MB |", "| diff_4096 |"),
     "bench_environment.py": ("ms wall", "BRDF table 64x64"),
     "bench_hierarchy.py": ("| depth | file MB | load s |", "| 100 |"),

@@ -22,8 +22,6 @@ from skinrender.maths.transform import trs_to_matrix
 
 __all__ = ["euler_quaternions", "load_bvh", "motion_asset"]
 
-_AXES = np.eye(3)
-
 
 def load_bvh(path: str, limits: Limits) -> Asset:
     """Read the BVH file ``path`` into an immutable Asset: the joints as nodes (End Sites as leaf
@@ -83,13 +81,15 @@ def _clip(motion: Motion, sorted_index: np.ndarray) -> Clip:
     rotated, slots = _node_slots(motion, ROTATION)
     if rotated.size:
         column = np.full((rotated.size, 3), -1)
-        axis = np.zeros((rotated.size, 3), np.int64)
+        axis = np.full((rotated.size, 3), -1)
         kind = motion.channel_kind == ROTATION
         column[slots[kind], _slot_in_node(slots[kind])] = np.flatnonzero(kind)
         axis[slots[kind], _slot_in_node(slots[kind])] = motion.channel_axis[kind]
-        angles = np.where(column >= 0, frames[:, np.maximum(column, 0)], 0.0)  # (F, R, 3) degrees
-        q = np.ascontiguousarray(euler_quaternions(angles, axis).transpose(1, 0, 2))
-        channels += [_channel(sorted_index[node], "rotation", times, q[r]) for r, node in enumerate(rotated)]
+        angles = frames[:, np.maximum(column, 0)]  # (F, R, 3) degrees
+        if (column < 0).any():  # a joint with fewer than three rotation channels: 0 for the others
+            angles[:, column < 0] = 0.0
+        q = euler_quaternions(angles, axis)
+        channels += [_channel(sorted_index[node], "rotation", times, q[:, r]) for r, node in enumerate(rotated)]
     moved, slots = _node_slots(motion, POSITION)
     if moved.size:
         kind = motion.channel_kind == POSITION
@@ -97,7 +97,7 @@ def _clip(motion: Motion, sorted_index: np.ndarray) -> Clip:
         values[slots[kind], :, motion.channel_axis[kind]] = frames[:, kind].T
         channels += [_channel(sorted_index[node], "translation", times, values[p]) for p, node in enumerate(moved)]
     channels.sort(key=lambda c: (c.node, c.path))
-    duration = float(times[-1])
+    duration = float(times[-1]) if channels else 0.0  # max_time: the last key of any channel
     return Clip(0, os.path.splitext(os.path.basename(motion.path))[0], tuple(channels), duration)
 
 
@@ -126,18 +126,49 @@ def euler_quaternions(degrees: np.ndarray, axes: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     degrees : (..., J, 3) float64, the angles of each joint's rotation channels in file order (0
-        where a joint lists fewer than three)
-    axes : (J, 3) int, the axis (0, 1, 2 for X, Y, Z) of each of those channels
+        where a joint lists fewer than three channels)
+    axes : (J, 3) int, the axis (0, 1, 2 for X, Y, Z) of each of those channels, -1 where none
 
     Returns
     -------
     (..., J, 4) float64, unit
+
+    Notes
+    -----
+    A joint's axes, completed with the ones it does not list (at angle 0), are a permutation
+    (a, b, c) of (x, y, z) with parity e (+1 for xyz, yzx, zxy). With ``ci, si`` the cosine and sine
+    of half angle i, ``qa(1) qb(2) qc(3)`` is ``w = c1 c2 c3 - e s1 s2 s3``, ``a = s1 c2 c3 + e c1 s2 s3``,
+    ``b = c1 s2 c3 - e s1 c2 s3``, ``c = c1 c2 s3 + e s1 s2 c3``: one pass over all joints and frames.
     """
-    half = np.radians(degrees) / 2.0
-    q = quat.identity(half.shape[:-1])
-    for slot in range(3):  # a loop over the three channels, not over joints or frames
-        turn = np.concatenate(
-            [np.sin(half[..., slot, None]) * _AXES[axes[:, slot]], np.cos(half[..., slot, None])], axis=-1
-        )
-        q = quat.multiply(q, turn)
+    slot_of = np.where(axes[:, :, None] == np.arange(3), np.arange(3)[:, None], 3 + np.arange(3)).min(axis=1)
+    order = np.argsort(slot_of, axis=1)  # (J, 3): the listed axes, then the missing ones
+    parity = np.where((order[:, 1] - order[:, 0]) % 3 == 1, 1.0, -1.0)
+    # Few, reused buffers: allocating (first touch of) fresh arrays costs more than the arithmetic.
+    half = np.multiply(degrees, np.pi / 360.0)
+    cos = np.cos(half)
+    sin = np.sin(half, out=half)
+    (c1, c2, c3), (s1, s2, s3) = np.moveaxis(cos, -1, 0), np.moveaxis(sin, -1, 0)
+    shape = degrees.shape[:-1]
+    q = np.empty(shape + (4,))
+    first, second, part, scratch = (np.empty(shape) for _ in range(4))
+    joint = np.arange(axes.shape[0])
+
+    def mix(out: np.ndarray, x: np.ndarray, u: np.ndarray, y: np.ndarray, v: np.ndarray, sign: float) -> None:
+        """out = x u + sign e y v."""
+        np.multiply(x, u, out=out)
+        np.multiply(y, v, out=scratch)
+        np.multiply(scratch, sign * parity, out=scratch)
+        out += scratch
+
+    np.multiply(c1, c2, out=first)
+    np.multiply(s1, s2, out=second)
+    mix(q[..., 3], first, c3, second, s3, -1.0)
+    mix(part, first, s3, second, c3, 1.0)
+    q[..., joint, order[:, 2]] = part
+    np.multiply(c1, s2, out=first)
+    np.multiply(s1, c2, out=second)
+    mix(part, second, c3, first, s3, 1.0)
+    q[..., joint, order[:, 0]] = part
+    mix(part, first, c3, second, s3, -1.0)
+    q[..., joint, order[:, 1]] = part
     return q
