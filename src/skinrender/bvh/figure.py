@@ -18,7 +18,15 @@ from dataclasses import replace
 import numpy as np
 
 from skinrender.asset import Asset, Channel, Clip, Instance, Material, Mesh, Nodes, Primitive, Skin, frozen_array
-from skinrender.bvh.up import chain, head_joint, motion_direction, rest_direction, rest_positions, up_rotation
+from skinrender.bvh.up import (
+    chain,
+    head_joint,
+    level_runs,
+    motion_direction,
+    rest_direction,
+    rest_positions,
+    up_rotation,
+)
 from skinrender.limits import Limits, check_limit
 from skinrender.maths import quat
 from skinrender.maths.transform import trs_to_matrix
@@ -114,9 +122,8 @@ def _turned(channel: Channel, turn: np.ndarray, roots: np.ndarray) -> Channel:
 def _world_rotations(nodes: Nodes) -> np.ndarray:
     """(N, 4) rest world rotations, one step per depth level."""
     world = np.array(nodes.rotation)
-    for level in range(1, int(nodes.depth.max(initial=0)) + 1):
-        at = np.flatnonzero(nodes.depth == level)
-        world[at] = quat.multiply(world[nodes.parent[at]], nodes.rotation[at])
+    for start, stop in level_runs(nodes):
+        world[start:stop] = quat.multiply(world[nodes.parent[start:stop]], nodes.rotation[start:stop])
     return world
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from skinrender.asset import Asset, Clip, Nodes
 from skinrender.maths import quat
 
-__all__ = ["chain", "head_joint", "motion_direction", "rest_direction", "rest_positions", "up_rotation"]
+__all__ = ["chain", "head_joint", "level_runs", "motion_direction", "rest_direction", "rest_positions", "up_rotation"]
 
 _Y = np.array([0.0, 1.0, 0.0])
 
@@ -58,12 +58,17 @@ def chain(nodes: Nodes, tip: int) -> list[int]:
 
 def rest_positions(nodes: Nodes) -> np.ndarray:
     """(N, 3) float64 world positions of the rest pose (its rest TRS), one step per depth level."""
-    world = np.repeat(np.eye(4)[None], nodes.count, axis=0)
-    for level in range(int(nodes.depth.max(initial=-1)) + 1):
-        at = np.flatnonzero(nodes.depth == level)
-        parents = nodes.parent[at]
-        world[at] = np.where((parents >= 0)[:, None, None], world[np.maximum(parents, 0)], np.eye(4)) @ nodes.matrix[at]
+    world = np.array(nodes.matrix)
+    for start, stop in level_runs(nodes):
+        world[start:stop] = world[nodes.parent[start:stop]] @ world[start:stop]
     return world[:, :3, 3]
+
+
+def level_runs(nodes: Nodes) -> list[tuple[int, int]]:
+    """(start, stop) of each depth level below the roots: nodes are sorted by depth, so each level
+    is one contiguous run (a slice, not an index array: a deep chain stays linear)."""
+    bounds = np.searchsorted(nodes.depth, np.arange(1, int(np.max(nodes.depth, initial=0)) + 2))
+    return list(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
 
 
 def rest_direction(nodes: Nodes, hips: int, head: int) -> np.ndarray:
