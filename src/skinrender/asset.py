@@ -16,6 +16,7 @@ import numpy as np
 Path = Literal["translation", "rotation", "scale", "weights"]
 Interpolation = Literal["STEP", "LINEAR", "CUBICSPLINE"]
 AlphaMode = Literal["OPAQUE", "MASK", "BLEND"]
+LightKind = Literal["directional", "point", "spot"]
 
 
 def frozen_array(a: np.ndarray) -> np.ndarray:
@@ -217,6 +218,26 @@ class Clip:
 
 
 @dataclass(frozen=True)
+class Light:
+    """A KHR_lights_punctual light as a node of the shown scene places it (one per placing node).
+
+    It shines from the node's world position along the node's world -Z (directional and spot).
+    ``intensity`` is in lux for directional lights, candela for point and spot lights; ``color``
+    is linear. ``range`` None is infinite. Spot cone angles in radians from the axis,
+    ``0 <= inner_cone < outer_cone <= pi / 2``.
+    """
+
+    name: str
+    kind: LightKind
+    node: int  # sorted node index
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    range: float | None = None
+    inner_cone: float = 0.0
+    outer_cone: float = 0.7853981633974483  # pi / 4, the extension's default
+
+
+@dataclass(frozen=True)
 class Asset:
     path: str
     nodes: Nodes
@@ -226,6 +247,7 @@ class Asset:
     materials: tuple[Material, ...]
     images: tuple[Image, ...]
     clips: tuple[Clip, ...]
+    lights: tuple[Light, ...] = ()  # KHR_lights_punctual, in sorted node order
     extensions_used: tuple[str, ...] = ()
     generator: str = ""
     warnings: tuple[str, ...] = field(default=())

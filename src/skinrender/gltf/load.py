@@ -18,6 +18,7 @@ from skinrender.asset import Asset, Instance, Nodes, Skin, frozen_array
 from skinrender.errors import GltfLoadError, GltfValidationError
 from skinrender.gltf.accessors import AccessorReader
 from skinrender.gltf.build_anim import build_clips
+from skinrender.gltf.build_lights import build_lights
 from skinrender.gltf.build_material import build_images, build_materials, missing_texcoord_warnings
 from skinrender.gltf.build_mesh import build_meshes
 from skinrender.gltf.build_nodes import build_nodes
@@ -75,6 +76,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         materials = build_materials(root, warnings)
         meshes = build_meshes(root, reader, bound, issues, warnings)
         clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
+        lights = build_lights(root, nodes, warnings)
     if issues:
         raise GltfValidationError(doc.path, issues)
     warnings += missing_texcoord_warnings(meshes, materials)
@@ -88,6 +90,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         materials=materials,
         images=build_images(doc, buffers, limits),
         clips=clips,
+        lights=lights,
         extensions_used=tuple(root.get("extensionsUsed", [])),
         generator=root["asset"].get("generator", ""),
         warnings=tuple(warnings),

@@ -171,6 +171,19 @@ MATERIAL_EXTENSIONS = Obj(
         ),
     }
 )
+# KHR_lights_punctual: the bounds that need more than a lower one (range > 0, colour <= 1, the
+# cone angles, the node's index into these lights) are checked by build_lights.light_issues.
+LIGHT = Obj(
+    {
+        "type": Str(),  # the extension allows types it does not define yet: build_lights skips them
+        "color": Arr(Num(lo=0.0), 3),
+        "intensity": Num(lo=0.0),
+        "range": Num(),
+        "spot": Obj({"innerConeAngle": Num(lo=0.0), "outerConeAngle": Num()}),
+        **NAME,
+    },
+    ("type",),
+)
 WRAP_MODES = (33071, 33648, 10497)  # CLAMP_TO_EDGE, MIRRORED_REPEAT, REPEAT
 MAG_FILTERS = (9728, 9729)  # NEAREST, LINEAR
 MIN_FILTERS = (9728, 9729, 9984, 9985, 9986, 9987)  # ... and the four MIPMAP combinations
@@ -210,6 +223,7 @@ GLTF = Obj(
         "extensionsUsed": Arr(Str()),
         "extensionsRequired": Arr(Str()),
         "scene": Ref("scenes"),
+        "extensions": Obj({"KHR_lights_punctual": Obj({"lights": Arr(LIGHT)}, ("lights",))}),
         "scenes": Arr(Obj({"nodes": Arr(Ref("nodes")), **NAME})),
         "nodes": Arr(
             Obj(
@@ -222,6 +236,7 @@ GLTF = Obj(
                     "rotation": Arr(Num(), 4),
                     "scale": Arr(Num(), 3),
                     "weights": Arr(Num()),
+                    "extensions": Obj({"KHR_lights_punctual": Obj({"light": Int(0)}, ("light",))}),
                     **NAME,
                 }
             )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from skinrender.errors import UnsupportedFeatureError
 from skinrender.gltf.accessors import TYPE_SIZES, accessor_issues, buffer_view_issues
+from skinrender.gltf.build_lights import light_issues
 from skinrender.gltf.decode_draco import draco_decoded_sizes, draco_issues
 from skinrender.gltf.decode_meshopt import meshopt_decoded_sizes, meshopt_issues
 from skinrender.gltf.schema import Issues, check_schema
@@ -28,6 +29,7 @@ SUPPORTED_EXTENSIONS = frozenset(
         "KHR_mesh_quantization",
         "KHR_texture_transform",
         "KHR_draco_mesh_compression",
+        "KHR_lights_punctual",
         "EXT_meshopt_compression",
         "EXT_texture_webp",
     }
@@ -59,6 +61,7 @@ def validate(root: dict) -> Issues:
         issues += accessor_issues(root, i)
     issues += meshopt_issues(root) + draco_issues(root) + texture_source_issues(root)
     issues += _mesh_issues(root) + _node_issues(root) + _skin_issues(root) + _animation_issues(root)
+    issues += light_issues(root)
     return issues
 
 
