@@ -16,7 +16,19 @@ from skinrender.anim.skin import joint_palette
 from skinrender.asset import Asset, Material, TextureRef
 from skinrender.colour import hex_colour, joint_colours
 from skinrender.errors import OptionError
-from skinrender.renderer.scene import Bones, Draw, MaterialData, MeshData, TextureData, TextureSlot
+from skinrender.renderer.scene import (
+    DIRECTIONAL,
+    MAX_PUNCTUAL_LIGHTS,
+    POINT,
+    SPOT,
+    Bones,
+    Draw,
+    MaterialData,
+    MeshData,
+    PunctualLights,
+    TextureData,
+    TextureSlot,
+)
 from skinrender.terminal import printable
 
 
@@ -188,6 +200,44 @@ def frame_bones(layout: Skeleton, world: np.ndarray) -> list[Bones]:
     positions = world[:, layout.joints][..., :3, 3].astype(np.float32)  # (F, J, 3)
     segments = positions[:, layout.segments]  # (F, S, 2, 3)
     return [Bones(segments[f], positions[f], layout.colors) for f in range(len(world))]
+
+
+LIGHT_KINDS = {"point": POINT, "spot": SPOT, "directional": DIRECTIONAL}
+
+
+def frame_lights(asset: Asset, world: np.ndarray) -> list[PunctualLights]:
+    """Each frame's punctual lights from world matrices (F, N, 4, 4): every light at its node's
+    world position, shining along the node's world -Z (KHR_lights_punctual), so lights on
+    animated nodes move with them. The first MAX_PUNCTUAL_LIGHTS only (see light_warnings)."""
+    lights = asset.lights[:MAX_PUNCTUAL_LIGHTS]
+    nodes = np.array([light.node for light in lights], dtype=np.int64)
+    placed = world[:, nodes]  # (F, L, 4, 4)
+    axis = -placed[..., :3, 2]
+    length = np.linalg.norm(axis, axis=-1, keepdims=True)
+    # A node scaled to nothing has no direction: it shines down -Z of the world then.
+    direction = np.where(length > 1e-12, axis / np.maximum(length, 1e-300), [0.0, 0.0, -1.0]).astype(np.float32)
+    position = placed[..., :3, 3].astype(np.float32)
+    kind = np.array([LIGHT_KINDS[light.kind] for light in lights], dtype=np.int32)
+    color = np.array([[c * light.intensity for c in light.color] for light in lights], np.float32).reshape(-1, 3)
+    reach = np.array([light.range or 0.0 for light in lights], dtype=np.float32)
+    cone = np.array(
+        [
+            (np.cos(light.inner_cone), np.cos(light.outer_cone)) if light.kind == "spot" else (1.0, -1.0)
+            for light in lights
+        ],
+        dtype=np.float32,
+    ).reshape(-1, 2)
+    return [PunctualLights(kind, position[f], direction[f], color, reach, cone) for f in range(len(world))]
+
+
+def light_warnings(asset: Asset) -> tuple[str, ...]:
+    """What a render with the file's lights says about them: lights beyond the shader's arrays."""
+    if len(asset.lights) <= MAX_PUNCTUAL_LIGHTS:
+        return ()
+    return (
+        f"the scene places {len(asset.lights)} lights; the first {MAX_PUNCTUAL_LIGHTS} in node order shine, "
+        "the others do not",
+    )
 
 
 def joint_legend(asset: Asset, draw_list: DrawList) -> list[dict[str, object]]:

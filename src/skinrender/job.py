@@ -77,6 +77,7 @@ class ImageSpec:
     ground: GroundMode | None = None  # None: no ground
     joint: str | None = None  # weights view: this joint's weight as a heat map
     bones: bool = False  # the skeleton drawn over the image
+    anisotropy: int | None = None  # None: the driver's most, up to options.MAX_ANISOTROPY
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,7 @@ class LightingSpec:
     (neutral for PNG and video, none for EXR).
     """
 
+    lights: tuple[str, ...] = _default("lights")  # of options.LIGHT_SOURCES; () for none
     environment: str | None = None  # an equirectangular .hdr or .exr
     rotation: float = _default("environment_rotation")  # degrees about +Y
     intensity: float = _default("environment_intensity")

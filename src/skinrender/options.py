@@ -44,6 +44,8 @@ MAX_EXPOSURE = 20.0  # EV either way: 2**20 is far past any useful scene range
 MAX_ENVIRONMENT_INTENSITY = 1e4  # an environment brighter than this many times its file is a typo
 GROUPS = ("input", "output", "time", "image", "lighting", "camera", "video and exr", "engine")
 GROUND_MODES = ("floor", "shadow")
+LIGHT_SOURCES = ("environment", "key", "file")  # --lights, in the order a parsed value lists them
+MAX_ANISOTROPY = 16
 VIEWS = {  # --view presets: (azimuth, elevation) in degrees from the model's front
     "front": (0.0, 0.0),
     "back": (180.0, 0.0),
@@ -290,6 +292,26 @@ def ground(value: Any) -> str | None:
     return value
 
 
+def light_sources(value: Any) -> tuple[str, ...]:
+    """``environment,key,file`` (any of them, comma-separated, or a list) or ``none``: the lights
+    that shine, as a tuple in LIGHT_SOURCES order (``none``, or an empty list: empty)."""
+    if isinstance(value, (list, tuple)) and not value:
+        return ()
+    words = value.split(",") if isinstance(value, str) else value
+    if not isinstance(words, (list, tuple)) or not all(isinstance(w, str) for w in words):
+        raise ValueError(f"expected a comma-separated list of {', '.join(LIGHT_SOURCES)}, or none")
+    chosen = {w.strip() for w in words} - {""}
+    if chosen == {"none"}:
+        return ()
+    if "none" in chosen:
+        raise ValueError("none stands alone: it turns every light off")
+    unknown = sorted(chosen - set(LIGHT_SOURCES))
+    if unknown or not chosen:
+        shown = f"unknown light {unknown[0]!r}; " if unknown else ""
+        raise ValueError(f"{shown}expected a comma-separated list of {', '.join(LIGHT_SOURCES)}, or none")
+    return tuple(name for name in LIGHT_SOURCES if name in chosen)
+
+
 def text(value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise ValueError("expected a non-empty string")
@@ -468,6 +490,14 @@ OPTIONS: tuple[Option, ...] = (
         default="#303030",
         metavar="COLOR",
     ),
+    Option(
+        "anisotropy",
+        "image.anisotropy",
+        "image",
+        "anisotropic filtering of mipmapped textures, samples at most (1: off; default: the driver's most, up to 16)",
+        integer(1, MAX_ANISOTROPY),
+        metavar="N",
+    ),
     Option("shade", "image.shade", "image", "what the pixels show", text, default="lit", choices=SHADE_MODES),
     Option(
         "ground",
@@ -484,6 +514,17 @@ OPTIONS: tuple[Option, ...] = (
     ),
     Option(
         "bones", "image.bones", "image", "draw the skeleton over the image (dimmed where the mesh hides it)", flag=True
+    ),
+    Option(
+        "lights",
+        "lighting.lights",
+        "lighting",
+        "lit view: the lights that shine, comma-separated: environment (image-based), key (the "
+        "camera's key light, which casts the --ground shadow: without it there is none), file (the "
+        "model's KHR_lights_punctual lights, moving with their nodes); or none",
+        light_sources,
+        default="environment,key",
+        metavar="LIST",
     ),
     Option(
         "environment",

@@ -117,7 +117,10 @@ def run(
         prepared.label,
         target.path,  # what was written: out.png of many frames is out_%04d.png
         skipped=len(prepared.plan.indices) - len(todo),
-        warnings=prepared.asset.warnings + prepared.timeline.warnings + ((dropped,) if dropped else ()),
+        warnings=prepared.asset.warnings
+        + prepared.timeline.warnings
+        + (drawlist.light_warnings(prepared.asset) if prepared.punctual else ())
+        + ((dropped,) if dropped else ()),
         legend=prepared.legend,
         root_joint=prepared.root_joint,
     )
@@ -212,8 +215,9 @@ def render_settings(job: RenderJob, prepared: PreparedJob, output: str) -> Rende
         ground=image.ground,
         heat_joints=prepared.heat_joints,
         bones=image.bones,
-        lighting=Lighting(light.environment, light.rotation, light.intensity),
+        lighting=Lighting(light.environment, light.rotation, light.intensity, light.lights),
         film=FilmLook(light.exposure, light.tonemap),
+        anisotropy=image.anisotropy,
     )
 
 
@@ -235,6 +239,7 @@ class PreparedJob:
     skeleton: drawlist.Skeleton | None = None  # --bones
     legend: list[dict] = field(default_factory=list)  # the joint colours of the joints and weights views
     model: str = ""  # the model's file name, for EXR headers
+    punctual: bool = False  # the file's lights shine (lit view, --lights with file, a scene with lights)
 
     @property
     def root_joint(self) -> str | None:
@@ -283,9 +288,12 @@ class PreparedJob:
             draws = drawlist.frame_draws(self.asset, self.draw_list, weights)
             views = self.views(chunk)
             bones = drawlist.frame_bones(self.skeleton, world) if self.skeleton is not None else [None] * len(chunk)
+            lights = drawlist.frame_lights(self.asset, world) if self.punctual else [None] * len(chunk)
             self.sample_seconds += time.perf_counter() - t0
             for k in range(len(chunk)):
-                yield FrameInputs(matrices[k], views[k], projection, draws[k], ground=self.ground, bones=bones[k])
+                yield FrameInputs(
+                    matrices[k], views[k], projection, draws[k], ground=self.ground, bones=bones[k], lights=lights[k]
+                )
 
 
 def prepare(job: RenderJob, asset: Asset | None = None, draw_list: drawlist.DrawList | None = None) -> PreparedJob:
@@ -355,6 +363,7 @@ def prepare(job: RenderJob, asset: Asset | None = None, draw_list: drawlist.Draw
         skeleton=drawlist.skeleton(asset, draw_list) if job.image.bones else None,
         legend=legend,
         model=os.path.basename(asset.path) if job.model else "dancer",
+        punctual=job.image.shade == "lit" and "file" in job.lighting.lights and bool(asset.lights),
     )
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from skinrender.maths.transform import look_at
 from skinrender.renderer import units
 from skinrender.renderer.ibl import EnvironmentLight
+from skinrender.renderer.punctual import PackedLights, bind_lights
 from skinrender.renderer.scene import Ground
 
 # Must match KEY_DIRECTION in shaders/include/lighting.glsl: towards the key light, view space.
@@ -86,7 +87,9 @@ class GroundPass:
         if mode == "shadow":
             floor_defines["SHADOW_CATCHER"] = None
         self._floor = programs.get("ground.vert", "ground.frag", floor_defines)
-        self._floor["u_shadow_map"].value = units.SHADOW_MAP
+        shadow_map = self._floor.get("u_shadow_map", None)
+        if isinstance(shadow_map, moderngl.Uniform):  # absent without the key light: no shadow to read
+            shadow_map.value = units.SHADOW_MAP
         self._quad = ctx.vertex_array(self._floor, [])
         self.light_matrix = np.eye(4, dtype=np.float32)
 
@@ -99,12 +102,17 @@ class GroundPass:
         ctx.enable_only(moderngl.DEPTH_TEST)  # no culling: thin or open meshes still cast
         draw_depth(self.light_matrix)
 
-    def draw_floor(self, view: np.ndarray, projection: np.ndarray, ground: Ground) -> None:
+    def draw_floor(
+        self, view: np.ndarray, projection: np.ndarray, ground: Ground, lights: PackedLights | None = None
+    ) -> None:
+        """Draw the floor; ``lights``: the file's lights of this frame, for a program that reads them."""
         ctx = self._ctx
         program = self._floor
         program["u_view"].write(_column_major(view))
         program["u_projection"].write(_column_major(projection))
-        program["u_light_matrix"].write(_column_major(self.light_matrix))
+        light_matrix = program.get("u_light_matrix", None)
+        if isinstance(light_matrix, moderngl.Uniform):  # absent without the key light
+            light_matrix.write(_column_major(self.light_matrix))
         program["u_floor"].value = (
             float(ground.center[0]),
             float(ground.height),
@@ -114,6 +122,8 @@ class GroundPass:
         self.shadow_map.use(location=units.SHADOW_MAP)
         if self._environment is not None:
             self._environment.bind(program, view)
+        if lights is not None:
+            bind_lights(program, lights)
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.BLEND)
         ctx.blend_func = (moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)  # premultiplied "over"
         self._quad.render(moderngl.TRIANGLE_STRIP, vertices=4)

@@ -109,7 +109,7 @@ class EnvironmentLight:
         values = {
             "u_environment": units.ENVIRONMENT,
             "u_brdf_lut": units.BRDF_LUT,
-            "u_environment_intensity": float(self.lighting.intensity),
+            "u_environment_intensity": self.lighting.environment_scale,  # 0 when --lights leaves it out
             "u_environment_max_lod": self.max_lod,
             "u_exposure_scale": self.film.scale,
         }

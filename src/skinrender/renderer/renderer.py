@@ -32,7 +32,17 @@ from skinrender.renderer.packing import (
     texel_rows,
     wrap_texels,
 )
-from skinrender.renderer.scene import Draw, FrameInputs, MeshData, RenderSettings, TextureData, TextureSlot
+from skinrender.renderer.punctual import DEFINE as PUNCTUAL_DEFINE
+from skinrender.renderer.punctual import PackedLights, bind_lights, pack_lights
+from skinrender.renderer.scene import (
+    MAX_PUNCTUAL_LIGHTS,
+    Draw,
+    FrameInputs,
+    MeshData,
+    RenderSettings,
+    TextureData,
+    TextureSlot,
+)
 from skinrender.renderer.shaders import ProgramCache
 
 PALETTE_ROW_WIDTH = 1024  # texels per row of the per-frame textures: 256 matrices (a multiple of 4: skinning.glsl)
@@ -42,6 +52,7 @@ VERTEX_STAGE = "skinned.vert"
 FRAGMENT_STAGE = "shaded.frag"
 SHADOW_STAGE = "shadow.frag"
 GROUND_SHADES = ("lit", "unlit")  # the views where a floor belongs; the debug views never get one
+MAX_ANISOTROPY = 16  # the default anisotropy: the driver's most, up to this
 
 
 @dataclass(frozen=True)
@@ -101,12 +112,28 @@ class Renderer:
         # Film look and environment for the lit view only: the other views show data, not light.
         lit = settings.shade == "lit"
         self._film_defines = film_defines(settings.film.tonemap_for(settings.output)) if lit else {}
+        # Which lights shine (lit view only): defines only where they differ from the studio's.
+        lighting = settings.lighting
+        self._light_defines: dict[str, object] = {}
+        if lit and not lighting.key:
+            self._light_defines["NO_KEY_LIGHT"] = None
+        if lit and lighting.punctual:
+            self._light_defines[PUNCTUAL_DEFINE] = MAX_PUNCTUAL_LIGHTS
+        self._key_shadow = not lit or lighting.key  # the floor's shadow is the key light's
+        most = max(1.0, float(ctx.max_anisotropy))
+        wanted = MAX_ANISOTROPY if settings.anisotropy is None else settings.anisotropy
+        self.anisotropy = min(float(wanted), most)
         try:
             if lit:
                 self._environment = EnvironmentLight(ctx, settings.lighting, settings.film)
             if settings.ground is not None and settings.shade in GROUND_SHADES:
                 self._ground = GroundPass(
-                    ctx, self._programs, settings.shade, settings.ground, self._film_defines, self._environment
+                    ctx,
+                    self._programs,
+                    settings.shade,
+                    settings.ground,
+                    {**self._film_defines, **self._light_defines},
+                    self._environment,
                 )
             if settings.bones:
                 self._bones = BonesPass(ctx, self._programs, self.size)
@@ -163,7 +190,7 @@ class Renderer:
             for slot in mesh.material.textures().values():
                 texture = slot.texture
                 if id(texture) not in self._textures:
-                    self._textures[id(texture)] = (texture, image_texture(self._ctx, texture))
+                    self._textures[id(texture)] = (texture, image_texture(self._ctx, texture, self.anisotropy))
             # Compile now, so shader errors surface at upload rather than mid-render.
             self._program(self._defines(mesh))
         self._upload_joint_colors(max((m.matrices_needed for m in self._meshes), default=1))
@@ -188,7 +215,7 @@ class Renderer:
         self._meshes, self._textures, self._uploaded = [], {}, None
 
     def _defines(self, mesh: MeshData) -> dict[str, object]:
-        defines = {**mesh_defines(mesh, self.shade), **self._film_defines}
+        defines = {**mesh_defines(mesh, self.shade), **self._film_defines, **self._light_defines}
         if self.settings.heat_joints is not None:
             defines["HEAT_JOINT"] = None
         return defines
@@ -250,15 +277,18 @@ class Renderer:
         view = np.ascontiguousarray(np.asarray(frame.view, dtype=np.float32).T).tobytes()
         projection = np.ascontiguousarray(flipped.T).tobytes()
         ground = self._ground
+        lights: PackedLights | None = None
+        if PUNCTUAL_DEFINE in self._light_defines:
+            lights = pack_lights(frame.lights, frame.view)
         ctx.depth_func = "<"
-        if ground is not None and frame.ground is not None:
+        if ground is not None and frame.ground is not None and self._key_shadow:
             ground.render_shadow(frame.view, frame.ground, lambda light: self._draw_depth(frame, offsets, light))
         scene = self._targets.scene
         if self._environment is not None:
             self._environment.use()
         self._targets.begin_scene(self.clear_color)
         if ground is not None and frame.ground is not None:
-            ground.draw_floor(frame.view, flipped, frame.ground)
+            ground.draw_floor(frame.view, flipped, frame.ground, lights)
         ctx.enable_only(moderngl.DEPTH_TEST)
         ctx.cull_face = "back"
         mirrored = mirrored_draws(frame.matrices, frame.draws, [m.mesh.joints is None for m in self._meshes])
@@ -279,6 +309,8 @@ class Renderer:
             if self._environment is not None:
                 roughness = float(material.roughness) if "CONSTANT_ROUGHNESS" in defines else None
                 self._environment.bind(program, frame.view, roughness)
+            if lights is not None:
+                bind_lights(program, lights)
             # Drawn upside down (see targets.py): the flipped projection turns the winding, hence
             # "cw" for front faces, and a mirroring model matrix turns it back (front and back
             # faces, so culling and two-sided lighting, follow).

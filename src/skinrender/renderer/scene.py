@@ -15,6 +15,7 @@ from skinrender.renderer.lighting import Lighting
 
 CLAMP_TO_EDGE, MIRRORED_REPEAT, REPEAT = 33071, 33648, 10497  # GL wrap modes, as in glTF samplers
 UV_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+MAX_PUNCTUAL_LIGHTS = 16  # the lit shader's uniform arrays; lights beyond these do not shine
 
 
 @dataclass(frozen=True)
@@ -34,8 +35,10 @@ class RenderSettings:
         FrameInputs.matrices (one per skin that has the joint, or the rigid node's), None: the
         joint colours blended by weight
     bones : draw FrameInputs.bones over the image
-    lighting : the environment that lights the "lit" view, with the key light (default: the
-        built-in studio)
+    lighting : which lights shine in the "lit" view (the environment, the key light, the
+        FrameInputs.lights), and the environment (default: the built-in studio, with the key light)
+    anisotropy : the most samples anisotropic filtering takes in mipmapped textures; 1 turns it
+        off, None is the driver's most up to 16
     film : exposure and tone curve of the "lit" view; its default curve depends on ``output``
         (neutral for srgb8, none for linear)
     """
@@ -52,6 +55,7 @@ class RenderSettings:
     bones: bool = False
     lighting: Lighting = field(default_factory=Lighting)
     film: FilmLook = field(default_factory=FilmLook)
+    anisotropy: int | None = None
 
 
 @dataclass(frozen=True)
@@ -195,6 +199,34 @@ class Bones:
     colors: np.ndarray
 
 
+POINT, SPOT, DIRECTIONAL = 0, 1, 2  # PunctualLights.kind
+
+
+@dataclass(frozen=True)
+class PunctualLights:
+    """L lights of one frame in world space, as KHR_lights_punctual defines them (Lighting.lights
+    "file" makes them shine).
+
+    kind : (L,) int32, POINT, SPOT or DIRECTIONAL
+    position : (L, 3) float32 (not read for directional lights)
+    direction : (L, 3) float32 unit vectors, the way the light travels (not read for point lights)
+    color : (L, 3) float32 linear colour x intensity: candela (point, spot) or lux (directional)
+    range : (L,) float32, where the light's reach ends; 0 for none (point and spot lights)
+    cone : (L, 2) float32, the cosines of the spot's inner and outer cone angles (1, -1: no cone)
+    """
+
+    kind: np.ndarray
+    position: np.ndarray
+    direction: np.ndarray
+    color: np.ndarray
+    range: np.ndarray
+    cone: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.kind)
+
+
 @dataclass(frozen=True)
 class FrameInputs:
     """Everything one frame needs.
@@ -206,6 +238,8 @@ class FrameInputs:
     draws : the draws, in order
     ground : where a Renderer made with a ``ground`` puts it; None draws no ground
     bones : the skeleton a Renderer made with ``bones=True`` draws; None draws none
+    lights : the punctual lights of this frame (lit view, with "file" in RenderSettings.lighting);
+        None: none
     """
 
     matrices: np.ndarray
@@ -214,3 +248,4 @@ class FrameInputs:
     draws: tuple[Draw, ...]
     ground: Ground | None = None
     bones: Bones | None = None
+    lights: PunctualLights | None = None

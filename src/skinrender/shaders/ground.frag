@@ -1,7 +1,8 @@
 #version 330 core
 // The floor: lit by the studio key light and the environment's irradiance (lit) or flat (unlit),
 // darkened where the shadow map says the key light is blocked, and faded into the background
-// towards its edge.
+// towards its edge. Lit: NO_KEY_LIGHT leaves the key (and so the shadow) out, PUNCTUAL_LIGHTS
+// adds the file's lights (unshadowed).
 // Output: linear, premultiplied RGBA, blended "over" the cleared background.
 
 #include "include/lighting.glsl"
@@ -41,7 +42,11 @@ void main() {
     if (alpha <= 0.0) {
         discard;  // keep the corners of the square out of the depth buffer
     }
+#if defined(NO_KEY_LIGHT)
+    float visibility = 1.0;  // the shadow is the key light's
+#else
     float visibility = key_visibility(v_world_position);
+#endif
 #ifdef SHADOW_CATCHER
     // Only the shadow, as black with alpha: over a transparent background it composites onto a
     // plate; over a colour it darkens it. Unshadowed floor is left out, depth included.
@@ -52,8 +57,16 @@ void main() {
     f_color = vec4(0.0, 0.0, 0.0, shadow);
 #elif defined(SHADE_LIT)
     vec3 n = mat3(u_view) * vec3(0.0, 1.0, 0.0);
+#ifdef NO_KEY_LIGHT
+    vec3 key = vec3(0.0);
+#else
     vec3 key = KEY_RADIANCE * max(dot(n, KEY_DIRECTION), 0.0) * visibility;
+#endif
     vec3 rgb = FLOOR_ALBEDO * (key / PI + environment_irradiance(n));
+#ifdef PUNCTUAL_LIGHTS
+    vec3 p = (u_view * vec4(v_world_position, 1.0)).xyz;
+    rgb += punctual_lighting(p, n, normalize(-p), FLOOR_ALBEDO, 0.0, 1.0, vec3(0.0), 0.0);  // Lambert, as the key
+#endif
 #ifdef FILM_LOOK
     rgb = film_look(rgb);
 #endif

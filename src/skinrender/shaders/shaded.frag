@@ -117,6 +117,9 @@ void main() {
     dielectric_specular(f0, specular_weight);
     // occlusion() scales the environment's (indirect) light only, never the key light.
     vec3 rgb = studio_lighting(n, v, color.rgb, mr.x, mr.y, f0, specular_weight, occlusion(), diffuse_irradiance(n));
+#ifdef PUNCTUAL_LIGHTS
+    rgb += punctual_lighting(v_view_position, n, v, color.rgb, mr.x, mr.y, f0, specular_weight);
+#endif
     rgb += emissive();
 #elif defined(SHADE_UNLIT)
     vec3 rgb = color.rgb;

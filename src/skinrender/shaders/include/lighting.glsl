@@ -1,6 +1,8 @@
 // Studio lighting in view space: the key light (fixed relative to the camera, it casts the
-// ground shadow) plus the image-based light of the environment (ibl.glsl). Lambert diffuse plus
-// a GGX specular lobe for the key; the split sum for the environment.
+// ground shadow; NO_KEY_LIGHT turns it off) plus the image-based light of the environment
+// (ibl.glsl). Lambert diffuse plus a GGX specular lobe for the key; the split sum for the
+// environment. PUNCTUAL_LIGHTS (the arrays' length): the file's KHR_lights_punctual lights too,
+// with the key's BRDF (punctual_lighting).
 
 #include "include/ibl.glsl"
 
@@ -50,11 +52,49 @@ vec3 light_contribution(vec3 n, vec3 v, vec3 l, vec3 radiance, vec3 base_color, 
 vec3 studio_lighting(vec3 n, vec3 v, vec3 base_color, float metallic, float roughness, vec3 f0,
                      float specular_weight, float occlusion, vec3 irradiance) {
     float alpha = max(roughness * roughness, 0.002);
+#ifdef NO_KEY_LIGHT
+    vec3 direct = vec3(0.0);
+#else
     vec3 direct = light_contribution(n, v, KEY_DIRECTION, KEY_RADIANCE, base_color, metallic, f0, specular_weight,
                                      alpha);
+#endif
     vec2 brdf = environment_brdf(max(dot(n, v), 0.0), roughness);
     vec3 reflection = environment_radiance(reflect(-v, n), roughness);
     vec3 dielectric = mix(base_color * irradiance, reflection, specular_weight * (f0 * brdf.x + brdf.y));
     vec3 metal = reflection * (base_color * brdf.x + brdf.y);
     return direct + occlusion * mix(dielectric, metal, metallic);
 }
+
+#ifdef PUNCTUAL_LIGHTS
+// The file's lights in view space (renderer/punctual.py packs them).
+uniform int u_light_count;
+uniform vec4 u_light_position[PUNCTUAL_LIGHTS];   // xyz; w = 1 for a position, 0 for directional
+uniform vec4 u_light_direction[PUNCTUAL_LIGHTS];  // xyz: the way the light travels; w = 1 / range, 0 for none
+uniform vec3 u_light_color[PUNCTUAL_LIGHTS];      // colour x intensity (candela, or lux for directional)
+uniform vec2 u_light_cone[PUNCTUAL_LIGHTS];       // spot: angular scale and offset; others 0 and 1
+
+// The light of every punctual light at view-space point p, KHR_lights_punctual's falloff: range
+// attenuation clamp(1 - (d / range)^4, 0, 1) / d^2 (1 / d^2 without a range) for point and spot
+// lights, the spot's angular attenuation clamp(cos * scale + offset, 0, 1)^2.
+vec3 punctual_lighting(vec3 p, vec3 n, vec3 v, vec3 base_color, float metallic, float roughness, vec3 f0,
+                       float specular_weight) {
+    float alpha = max(roughness * roughness, 0.002);
+    vec3 sum = vec3(0.0);
+    for (int i = 0; i < u_light_count; ++i) {
+        vec4 position = u_light_position[i];
+        vec4 direction = u_light_direction[i];
+        vec3 to_light = position.w > 0.5 ? position.xyz - p : -direction.xyz;
+        float d2 = max(dot(to_light, to_light), 1e-12);
+        vec3 l = to_light * inversesqrt(d2);
+        float attenuation = 1.0;
+        if (position.w > 0.5) {
+            float q = d2 * direction.w * direction.w;  // (d / range)^2
+            attenuation = clamp(1.0 - q * q, 0.0, 1.0) / d2;
+        }
+        float angular = clamp(dot(direction.xyz, -l) * u_light_cone[i].x + u_light_cone[i].y, 0.0, 1.0);
+        vec3 radiance = u_light_color[i] * (attenuation * angular * angular);
+        sum += light_contribution(n, v, l, radiance, base_color, metallic, f0, specular_weight, alpha);
+    }
+    return sum;
+}
+#endif
