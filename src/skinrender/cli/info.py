@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import textwrap
 from typing import Any
 
@@ -117,6 +118,22 @@ def describe(asset: Asset, label: str) -> dict:
             }
             for i, mesh in enumerate(asset.meshes)
         ],
+        "lights": [
+            {
+                "name": light.name,
+                "type": light.kind,
+                "node": nodes.names[light.node],
+                "color": [round(c, 6) for c in light.color],
+                "intensity": light.intensity,  # lux (directional), candela (point, spot)
+                "range": light.range,
+                **(
+                    {"inner_cone_angle": light.inner_cone, "outer_cone_angle": light.outer_cone}
+                    if light.kind == "spot"
+                    else {}
+                ),
+            }
+            for light in asset.lights
+        ],
         "extensions": list(asset.extensions_used),
         "warnings": list(asset.warnings),
     }
@@ -175,6 +192,21 @@ def format_text(info: dict) -> str:
         lines.append(
             f"  {m['index']:<3d} {m['name'] or '(unnamed)':<28s} {len(prims)} primitive(s), {verts} vertices, "
             f"{tris} triangles{extra}, drawn {m['instances']}x"
+        )
+    if info["lights"]:  # only a scene with KHR_lights_punctual lights has the section
+        lines.append(f"lights ({len(info['lights'])}, shown with --lights ...,file):")
+    for light in info["lights"]:
+        unit = "lx" if light["type"] == "directional" else "cd"
+        reach = "" if light["range"] is None else f", range {light['range']:g}"
+        cone = (
+            f", cone {math.degrees(light['inner_cone_angle']):.4g}-{math.degrees(light['outer_cone_angle']):.4g} deg"
+            if light["type"] == "spot"
+            else ""
+        )
+        colour = ", ".join(f"{c:.3g}" for c in light["color"])
+        lines.append(
+            f"  {light['name']:<28s} {light['type']:<11s} {light['intensity']:g} {unit}, colour ({colour}){reach}"
+            f"{cone}, node {light['node']}"
         )
     if info["extensions"]:
         lines.append("extensions: " + ", ".join(info["extensions"]))
