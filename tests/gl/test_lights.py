@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 from panels import PROJECTION, VIEW, pixel_points
@@ -150,3 +151,23 @@ def test_the_ground_shadow_is_the_key_lights(gl_ctx, tmp_path):
         alphas[lights] = rgba[..., 3][rgba[..., 3] < 0.99]  # the floor's pixels, not the panel's
     assert alphas[("environment", "key")].max() > 0.2  # the catcher's shadow
     assert alphas[("environment", "file")].size and alphas[("environment", "file")].max() == 0.0
+
+
+def test_the_command_line_renders_the_files_lights_on_request(tmp_path):
+    from skinrender.cli import main
+
+    doc, blob = lit_panel(
+        [{"type": "point", "intensity": 1.0, "range": 1.2}], [{"light": 0, "translation": [0, 0, 0.5]}]
+    )
+    model = builders.save_dict(doc, blob, tmp_path, "lamp", "glb")
+    head_on = ["--camera", "0,0,3", "--target", "0,0,0", "--fov", str(math.degrees(2 * math.atan(1 / 3)))]
+    common = [str(model), *head_on, "--size", "32x32", "--msaa", "0", "--background", "#000000", "--quiet"]
+    images = {}
+    for lights in ("none", "file", "environment,key"):
+        out = tmp_path / f"{lights.replace(',', '_')}.png"
+        assert main(["render", *common, "--lights", lights, "--out", str(out), "--tonemap", "none"]) == 0
+        images[lights] = iio.imread(out)[..., :3].astype(int)
+    assert images["none"].max() == 0
+    lit = images["file"][..., 0]
+    assert lit[16, 16] > 200 and lit[0, 0] == 0  # bright under the lamp, dark beyond its range
+    assert (images["environment,key"] != images["file"]).any()

@@ -53,9 +53,10 @@ class GrowingDataTexture:
 
 def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 1.0) -> moderngl.Texture:
     """A material texture: SRGB8_ALPHA8 for colour (sampling decodes to linear), RGBA8 otherwise.
-    A mipmapped one that magnifies with LINEAR filters anisotropically with up to ``anisotropy``
-    samples (1: off); a NEAREST magnification (pixel art, lookup tables) keeps its crisp texels,
-    since drivers may filter magnified texels anisotropically too (llvmpipe does).
+    A trilinear one (LINEAR_MIPMAP_LINEAR and LINEAR, the default) filters anisotropically with up
+    to ``anisotropy`` samples (1: off). A sampler that names a NEAREST filter (pixel art, lookup
+    tables, a cheap mip choice) keeps exactly the filtering it names: drivers may replace every
+    filter by their anisotropic one, magnification included (llvmpipe does).
 
     Rows are uploaded top row first, so texture coordinate v = 0 is the image's top row, as glTF
     defines it. moderngl offers only repeat or clamp: a MIRRORED_REPEAT axis is clamped here and
@@ -73,7 +74,7 @@ def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 
     minify = moderngl.LINEAR_MIPMAP_LINEAR if data.min_filter is None else data.min_filter  # GL enums as in glTF
     if minify not in (moderngl.NEAREST, moderngl.LINEAR):
         texture.build_mipmaps()
-        if magnify == moderngl.LINEAR:
+        if minify == moderngl.LINEAR_MIPMAP_LINEAR and magnify == moderngl.LINEAR:
             texture.anisotropy = anisotropy
     texture.filter = (minify, magnify)
     return texture
