@@ -77,7 +77,7 @@ class ImageSpec:
     ground: GroundMode | None = None  # None: no ground
     joint: str | None = None  # weights view: this joint's weight as a heat map
     bones: bool = False  # the skeleton drawn over the image
-    anisotropy: int | None = None  # None: the driver's most, up to options.MAX_ANISOTROPY
+    anisotropy: int | None = None  # None: the driver's most, up to 16, on a GPU; 1 on software GL
 
 
 @dataclass(frozen=True)

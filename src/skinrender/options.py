@@ -494,7 +494,8 @@ OPTIONS: tuple[Option, ...] = (
         "anisotropy",
         "image.anisotropy",
         "image",
-        "anisotropic filtering of mipmapped textures, samples at most (1: off; default: the driver's most, up to 16)",
+        "anisotropic filtering of mipmapped textures, samples at most (1: off; default: the driver's most, "
+        "up to 16, on a GPU; off on a software rasteriser such as llvmpipe, where it costs up to 2.4x)",
         integer(1, MAX_ANISOTROPY),
         metavar="N",
     ),

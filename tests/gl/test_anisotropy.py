@@ -1,6 +1,6 @@
 """Anisotropic filtering of mipmapped textures: a checker floor seen at a grazing angle keeps its
 detail far off with --anisotropy 16, where plain trilinear filtering (--anisotropy 1) washes it
-out to grey; the default is the driver's most, up to 16."""
+out to grey; the default is the driver's most, up to 16, on a GPU and off on software GL."""
 
 from __future__ import annotations
 
@@ -57,14 +57,18 @@ def far_detail(rgba: np.ndarray) -> float:
 def test_anisotropic_filtering_is_sharper_at_a_grazing_angle(gl_ctx, floor):
     if gl_ctx.max_anisotropy < 16:
         pytest.skip(f"the driver filters at most {gl_ctx.max_anisotropy:g}x anisotropically")
-    detail = {}
+    detail, chosen = {}, {}
     for anisotropy in (1, 16, None):
         with PanelRenderer(
             gl_ctx, SIZE, shade="unlit", output="srgb8", anisotropy=anisotropy, background=(0, 0, 0, 0)
         ) as draw:
             detail[anisotropy] = far_detail(draw.asset(floor, floor_matrix()))
+            chosen[anisotropy] = draw.renderer.anisotropy
     assert detail[16] > 2.0 and detail[16] > 4.0 * detail[1]  # trilinear has washed it out to grey
-    assert detail[None] == detail[16]  # the default: the driver's most, up to 16
+    # The default: the driver's most, up to 16, on a GPU; off on a software rasteriser (its cost).
+    software = any(name in gl_ctx.info["GL_RENDERER"].lower() for name in ("llvmpipe", "softpipe", "swrast"))
+    assert chosen[None] == (1 if software else 16)
+    assert detail[None] == detail[int(chosen[None])]
 
 
 def test_anisotropy_leaves_a_head_on_texture_as_it_is(gl_ctx, floor):

@@ -52,7 +52,10 @@ VERTEX_STAGE = "skinned.vert"
 FRAGMENT_STAGE = "shaded.frag"
 SHADOW_STAGE = "shadow.frag"
 GROUND_SHADES = ("lit", "unlit")  # the views where a floor belongs; the debug views never get one
-MAX_ANISOTROPY = 16  # the default anisotropy: the driver's most, up to this
+MAX_ANISOTROPY = 16  # the default anisotropy on a GPU: the driver's most, up to this
+# Mesa's CPU rasterisers, by GL_RENDERER: their anisotropic path costs 1.3 - 2.4x per textured lit
+# 720p frame whatever N (llvmpipe: Fox, Soldier, Michelle, DamagedHelmet), so they default to off.
+SOFTWARE_RASTERISERS = ("llvmpipe", "softpipe", "swrast")
 
 
 @dataclass(frozen=True)
@@ -120,9 +123,7 @@ class Renderer:
         if lit and lighting.punctual:
             self._light_defines[PUNCTUAL_DEFINE] = MAX_PUNCTUAL_LIGHTS
         self._key_shadow = not lit or lighting.key  # the floor's shadow is the key light's
-        most = max(1.0, float(ctx.max_anisotropy))
-        wanted = MAX_ANISOTROPY if settings.anisotropy is None else settings.anisotropy
-        self.anisotropy = min(float(wanted), most)
+        self.anisotropy = min(float(settings.anisotropy or default_anisotropy(ctx)), max(1.0, ctx.max_anisotropy))
         try:
             if lit:
                 self._environment = EnvironmentLight(ctx, settings.lighting, settings.film)
@@ -437,6 +438,13 @@ class Renderer:
         positions = np.empty((gpu_mesh.vertex_count, 3), dtype=np.float32)
         self._feedback.read_into(positions, size=size)
         return positions
+
+
+def default_anisotropy(ctx: moderngl.Context) -> int:
+    """The anisotropy of a render without RenderSettings.anisotropy: MAX_ANISOTROPY (the driver's
+    most, up to it) on a GPU, 1 (off) on a software rasteriser."""
+    renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return 1 if any(name in renderer for name in SOFTWARE_RASTERISERS) else MAX_ANISOTROPY
 
 
 def _set(program: moderngl.Program, name: str, value) -> None:

@@ -37,8 +37,9 @@ class RenderSettings:
     bones : draw FrameInputs.bones over the image
     lighting : which lights shine in the "lit" view (the environment, the key light, the
         FrameInputs.lights), and the environment (default: the built-in studio, with the key light)
-    anisotropy : the most samples anisotropic filtering takes in mipmapped textures; 1 turns it
-        off, None is the driver's most up to 16
+    anisotropy : the most samples anisotropic filtering takes in trilinear textures; 1 turns it
+        off; None: the driver's most up to 16 on a GPU, off on a software rasteriser (llvmpipe,
+        where it costs up to 2.4x per textured frame)
     film : exposure and tone curve of the "lit" view; its default curve depends on ``output``
         (neutral for srgb8, none for linear)
     """
