@@ -171,3 +171,17 @@ def test_the_command_line_renders_the_files_lights_on_request(tmp_path):
     lit = images["file"][..., 0]
     assert lit[16, 16] > 200 and lit[0, 0] == 0  # bright under the lamp, dark beyond its range
     assert (images["environment,key"] != images["file"]).any()
+
+
+def test_the_files_lights_light_the_floor_too(gl_ctx, tmp_path):
+    # A point light 0.3 above the floor, in front of the panel: only it lights the floor here.
+    asset = load(tmp_path, [{"type": "point", "intensity": 2}], [{"light": 0, "translation": [0, -0.7, 1.5]}])
+    view = look_at((0.0, 2.5, 6.0), (0.0, -0.5, 0.0), (0.0, 1.0, 0.0)).astype(np.float32)
+    ground = Ground(-1.0, (0.0, 0.0, 0.0), 1.5)
+    lit, dark = (
+        render(gl_ctx, asset, lights, view=view, floor=ground, ground="floor", background=(0, 0, 0, 0))
+        for lights in (("file",), ())
+    )
+    floor = (dark[..., 3] > 0.5) & (dark[..., 3] < 0.99)  # the floor's fading disc, not the panel
+    assert floor.any() and (dark[floor, :3] == 0).all()
+    assert lit[floor, :3].max() > 0.05
