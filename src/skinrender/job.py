@@ -118,6 +118,7 @@ class RenderJob:
     timeline: str | None  # a spec ("a@0, b@3+0.5"), a .toml/.json path, or None: the first clip
     root_motion: RootMotion | None = None  # None: the timeline file's root_motion, else "keep"
     root_joint: str | None = None  # None: the timeline file's root_joint, else the body's joint
+    retarget: str | None = None  # auto (None), names, or a .toml role map: how clips of other rigs play
     output: OutputSpec = field(default_factory=OutputSpec)
     time: TimeSpec = field(default_factory=TimeSpec)
     image: ImageSpec = field(default_factory=ImageSpec)

@@ -33,6 +33,7 @@ Backend = Literal["auto", "egl", "osmesa"]
 BACKENDS: tuple[Backend, ...] = get_args(Backend)
 RootMotion = Literal["keep", "in-place"]
 ROOT_MOTIONS: tuple[RootMotion, ...] = get_args(RootMotion)
+RETARGET_MODES = ("auto", "names")  # or the path of a .toml role map
 MSAA_LEVELS = (0, 2, 4, 8)
 MAX_SIDE = 16_384  # pixels per side; a driver may allow less (checked when the context exists)
 MAX_FPS = 1_000
@@ -290,6 +291,13 @@ def ground(value: Any) -> str | None:
     return value
 
 
+def retarget(value: Any) -> str:
+    """``auto``, ``names`` or the path of a ``.toml`` role map (DESIGN 4c)."""
+    if not isinstance(value, str) or not (value in RETARGET_MODES or value.lower().endswith(".toml")):
+        raise ValueError("expected auto, names or a .toml role map file")
+    return value
+
+
 def text(value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise ValueError("expected a non-empty string")
@@ -363,6 +371,16 @@ OPTIONS: tuple[Option, ...] = (
         "root_joint, else the hips: the deepest joint above nearly all of the skin; `skinrender info` names it)",
         text,
         metavar="NAME",
+    ),
+    Option(
+        "retarget",
+        "retarget",
+        "input",
+        "clips from other rigs: auto retargets a BVH clip and a glTF clip whose rig rests otherwise "
+        "(matched by humanoid roles), names matches joints by name, MAP.toml gives the roles by hand "
+        '([roles] leftUpperArm = "...")',
+        retarget,
+        metavar="auto|names|MAP.toml",
     ),
     Option(
         "out",

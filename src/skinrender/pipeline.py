@@ -294,7 +294,12 @@ def prepare(job: RenderJob, asset: Asset | None = None, draw_list: drawlist.Draw
         asset = load_model(job.model, job.limits)
     background = parse_colour(job.image.background)
     timeline = resolve_timeline(
-        asset, job.timeline, root_motion=job.root_motion, root_joint=job.root_joint, limits=job.limits
+        asset,
+        job.timeline,
+        root_motion=job.root_motion,
+        root_joint=job.root_joint,
+        retarget=job.retarget,
+        limits=job.limits,
     )
     if job.time.loops is not None and len(timeline.entries) > 1:
         raise OptionError(

@@ -26,13 +26,15 @@ def resolve_timeline(
     *,
     root_motion: RootMotion | None = None,
     root_joint: str | None = None,
+    retarget: str | None = None,
     limits: Limits | None = None,
 ) -> Timeline:
     """A timeline spec or file; None plays the first clip.
 
     ``root_motion`` None keeps what the timeline file says (else "keep"); "keep" or "in-place"
     overrides it. ``root_joint`` (a skin joint's name) overrides the file's ``root_joint`` and the
-    rule (OptionError when no skin joint has that name). ``limits`` bound loading clips from other
+    rule (OptionError when no skin joint has that name). ``retarget`` (None: auto) says how clips
+    of other rigs play: auto, names or a role map file. ``limits`` bound loading clips from other
     files (the model's limits).
     """
     if not asset.clips:
@@ -42,7 +44,9 @@ def resolve_timeline(
                 names=("anim", "timeline"),
             )
         return Timeline(entries=())
-    timeline = timeline_from_option(spec if spec is not None else "#0", asset, limits=limits)
+    timeline = timeline_from_option(
+        spec if spec is not None else "#0", asset, limits=limits, retarget=retarget or "auto"
+    )
     if root_motion is not None:
         timeline = replace(timeline, root_motion=root_motion)
     if root_joint is not None:

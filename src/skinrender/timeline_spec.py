@@ -9,12 +9,18 @@ Entries are split on ',' and each entry on its last '@', so clip names may conta
 ``.gltf:`` names another file whose clip is played on this model, matched by node name; a
 relative path there is relative to the current folder.
 
+A clip of another rig is retargeted (DESIGN 4c; ``skinrender.anim.retarget``) rather than matched
+by name: ``retarget`` (``--retarget``, or the entry key) is ``auto`` (retarget when the two rigs'
+shared joints rest in other orientations, or share none), ``names`` or a ``.toml`` role map.
+
 A file (``.toml`` or ``.json``) has ``[[clip]]`` tables (the base layer), optional ``[[layer]]``
 tables, each with its own ``[[layer.clip]]`` tables, an optional ``root_motion`` and an optional
 ``root_joint`` (the skin joint in-place holds). Entry keys: ``anim`` (required), ``start``
 (default 0, as in the shorthand), ``blend``, ``ease``, ``clock``, ``speed``, ``from``, ``to``,
-``loop``, ``file`` (relative to the timeline file's folder), and in additive layers ``reference``.
-Layer keys: ``name``, ``mode``, ``weight``, ``mask``, ``exclude``, ``clip``.
+``loop``, ``file`` (relative to the timeline file's folder), ``retarget`` (a map file relative to
+it too), and in additive layers ``reference``.
+Layer keys: ``name``, ``mode``, ``weight``, ``mask``, ``exclude``, ``clip``, ``retarget`` (its
+entries' default).
 
 This module reads files and names; the evaluation is ``skinrender.anim`` (pure numpy).
 """
@@ -36,13 +42,15 @@ import numpy as np
 from skinrender.anim.entries import CLOCKS, EASES, LOOPS, TimelineEntry
 from skinrender.anim.hierarchy import subtree_mask
 from skinrender.anim.layers import MODES, Layer
+from skinrender.anim.retarget import REST_TOLERANCE_DEGREES, retarget_clip, same_rig
 from skinrender.anim.rootmotion import skin_joint_named
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset, Channel, Clip
 from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineError
 from skinrender.gltf import Limits, load_asset
 from skinrender.inputs import open_regular
-from skinrender.options import ROOT_MOTIONS
+from skinrender.options import RETARGET_MODES, ROOT_MOTIONS, retarget
+from skinrender.rolemap import check_map_joints, read_role_map, rig_roles
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -55,18 +63,18 @@ __all__ = ["load_timeline_file", "parse_timeline", "resolve_clip", "split_file_p
 MAX_SECONDS = 1e9
 MIN_BLEND = 1e-6
 MIN_SPEED, MAX_SPEED = 1e-6, 1e6
-ENTRY_KEYS = ("anim", "start", "blend", "ease", "clock", "speed", "from", "to", "loop", "file")
+ENTRY_KEYS = ("anim", "start", "blend", "ease", "clock", "speed", "from", "to", "loop", "file", "retarget")
 LAYER_ENTRY_KEYS = ENTRY_KEYS + ("reference",)
-LAYER_KEYS = ("name", "mode", "weight", "mask", "exclude", "clip")
+LAYER_KEYS = ("name", "mode", "weight", "mask", "exclude", "clip", "retarget")
 TOP_KEYS = ("clip", "layer", "root_motion", "root_joint")
 MAX_NESTING = 8  # containers deep; a real timeline file needs 5 (root, layer list, layer, clip list, clip)
 MAX_FILE_BYTES = 4 * 1024**2
-REST_TOLERANCE_DEGREES = 10.0  # rest rotations of name-matched joints further apart than this draw a warning
 GRAMMAR = (
     'Timeline grammar: [FILE.glb:]NAME[@START[+BLEND]], ... in seconds, e.g. "hip-hop@0, rumba@3+0.5, flair@6+1";\n'
     "  NAME is a clip name or #INDEX, START (default 0) must not decrease, BLEND >= 0 (default 0: a cut).\n"
     "  Files (.toml/.json): [[clip]] tables with keys anim, start (default 0), blend, ease (linear|smoothstep),\n"
-    "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file;\n"
+    "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file,\n"
+    "  retarget (auto|names|MAP.toml);\n"
     "  [[layer]] tables with name, mode (override|additive), weight (0..1), mask, exclude (joint names)\n"
     "  and [[layer.clip]] entries (plus reference, additive only); root_motion = keep|in-place;\n"
     "  root_joint = a skin joint's name (what in-place holds; default: the hips)."
@@ -111,14 +119,18 @@ def split_file_prefix(name: str, clips: Sequence[Clip]) -> tuple[str | None, str
 
 
 class _Resolver:
-    """Builds the clip table: the model's clips, then other files' clips remapped by node name."""
+    """Builds the clip table: the model's clips, then other files' clips remapped by node name or
+    retargeted. ``retarget`` is the default for entries that give none (a map path relative to
+    the current folder)."""
 
-    def __init__(self, asset: Asset, limits: Limits | None) -> None:
+    def __init__(self, asset: Asset, limits: Limits | None, retarget: str = "auto") -> None:
         self.asset = asset
         self.limits = limits
+        self.retarget = retarget
         self.table: list[Clip] = list(asset.clips)
         self.loaded: dict[str, Asset] = {}
-        self.remapped: dict[tuple[str, int], int] = {}
+        self.remapped: dict[tuple[str, int, str], int] = {}
+        self.maps: dict[str, dict[str, str]] = {}
         self.warnings: list[str] = []
 
     @cached_property
@@ -129,7 +141,9 @@ class _Resolver:
             found.setdefault(name, i)
         return found
 
-    def clip(self, anim: str, file: str | None, folder: str) -> int:
+    def clip(self, anim: str, file: str | None, folder: str, mode: str | None = None) -> int:
+        """The table index of clip ``anim`` (of ``file``, else of the model); ``mode`` is the
+        entry's ``retarget`` (a map path relative to ``folder``), None for the default."""
         if file is None:
             return resolve_clip(self.asset.clips, anim, self.asset.path).index
         path = os.path.normpath(os.path.join(folder, file))
@@ -137,11 +151,34 @@ class _Resolver:
             self.loaded[path] = load_asset(path, limits=self.limits)
         other = self.loaded[path]
         clip = resolve_clip(other.clips, anim, path)
-        key = (path, clip.index)
+        if mode is None:
+            mode = self.retarget
+        elif mode not in RETARGET_MODES:
+            mode = os.path.normpath(os.path.join(folder, mode))
+        key = (path, clip.index, mode)
         if key not in self.remapped:
+            if mode == "names" or (mode == "auto" and same_rig(other.nodes, self.asset.nodes)):
+                made = self._remap(clip, other, path, file)
+            else:
+                made = self._retargeted(clip, other, path, file, mode)
             self.remapped[key] = len(self.table)
-            self.table.append(self._remap(clip, other, path, file))
+            self.table.append(made)
         return self.remapped[key]
+
+    def _retargeted(self, clip: Clip, other: Asset, path: str, file: str, mode: str) -> Clip:
+        """``clip`` of another rig retargeted onto the model by humanoid roles (``mode``: auto or a map)."""
+        given: dict[str, str] = {}
+        if mode != "auto":
+            if mode not in self.maps:
+                self.maps[mode] = read_role_map(mode, self.limits if self.limits is not None else Limits())
+                check_map_joints(mode, self.maps[mode], ((path, other.nodes), (self.asset.path, self.asset.nodes)))
+            given = self.maps[mode]
+        what = f"animation {clip.name!r} of {path}"
+        source = rig_roles(other.nodes, other.skins, given, path, what)
+        target = rig_roles(self.asset.nodes, self.asset.skins, given, self.asset.path, what)
+        return retarget_clip(
+            clip, other.nodes, self.asset.nodes, source, target, index=len(self.table), name=f"{file}:{clip.name}"
+        )
 
     def _remap(self, clip: Clip, other: Asset, path: str, file: str) -> Clip:
         nodes = self.asset.nodes
@@ -262,15 +299,18 @@ def _check_entries(
     return tuple(entry for _, entry in labelled)
 
 
-def parse_timeline(spec: str, asset: Asset, *, limits: Limits | None = None, folder: str = ".") -> Timeline:
+def parse_timeline(
+    spec: str, asset: Asset, *, limits: Limits | None = None, folder: str = ".", retarget: str = "auto"
+) -> Timeline:
     """Parse the shorthand ``"hip-hop@0, rumba@3+0.5, flair@6+1"`` (a single NAME is ``NAME@0``).
 
-    ``folder`` is where relative ``FILE.glb:`` prefixes are found; ``limits`` bound loading them.
+    ``folder`` is where relative ``FILE.glb:`` prefixes are found; ``limits`` bound loading them;
+    ``retarget`` says how their clips play (auto, names or a role map file).
     """
     if not spec.strip():
         raise TimelineError(f"empty timeline\n{GRAMMAR}")
     names = {c.name for c in asset.clips}
-    resolver = _Resolver(asset, limits)
+    resolver = _Resolver(asset, limits, retarget)
     labelled, defaulted = [], []
     for raw in spec.split(","):
         text = raw.strip()
@@ -364,8 +404,9 @@ def _tables(value: object, where: str) -> list[dict]:
 
 
 def _entries(
-    tables: list[dict], where: str, keys: Sequence[str], resolver: _Resolver, folder: str
+    tables: list[dict], where: str, keys: Sequence[str], resolver: _Resolver, folder: str, mode: object = None
 ) -> tuple[TimelineEntry, ...]:
+    """The entries of ``tables``; ``mode`` is their layer's ``retarget`` (None: the default)."""
     labelled = []
     for i, table in enumerate(tables):
         label = f"{where}[{i}] {json.dumps(table, default=str)}"
@@ -378,8 +419,14 @@ def _entries(
         file = table.get("file")
         if file is not None and not isinstance(file, str):
             raise _fail(label, f"'file' must be a path string, got {file!r}")
+        given = table.get("retarget", mode)
+        if given is not None:
+            try:
+                given = retarget(given)
+            except ValueError as exc:
+                raise _fail(label, f"retarget: {exc}, got {given!r}") from None
         entry = TimelineEntry(
-            clip=resolver.clip(anim, file, folder),
+            clip=resolver.clip(anim, file, folder, given),
             start=_number(label, table, "start", 0.0),
             blend=_number(label, table, "blend", 0.0),
             ease=table.get("ease", "linear"),
@@ -420,18 +467,19 @@ def _layer(table: dict, where: str, resolver: _Resolver, folder: str) -> Layer:
     inside &= ~resolver.subtrees(exclude_names, f"{where}.exclude")
     tables = _tables(table.get("clip"), f"{where}.clip")
     keys = LAYER_ENTRY_KEYS if mode == "additive" else ENTRY_KEYS
-    entries = _entries(tables, f"{where}.clip", keys, resolver, folder)
+    entries = _entries(tables, f"{where}.clip", keys, resolver, folder, table.get("retarget"))
     return Layer(entries, inside.astype(np.float64), mode, float(weight), str(name))
 
 
-def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None) -> Timeline:
+def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto") -> Timeline:
     """Read a ``.toml`` or ``.json`` timeline (see the module docstring) for ``asset``.
 
-    Relative ``file`` keys are relative to the timeline file's folder; ``limits`` bound loading them.
+    Relative ``file`` keys are relative to the timeline file's folder; ``limits`` bound loading them;
+    ``retarget`` is the default of entries that give no ``retarget`` (a map path as given).
     """
     data = _read(path)
     folder = os.path.dirname(path) or "."
-    resolver = _Resolver(asset, limits)
+    resolver = _Resolver(asset, limits, retarget)
     entries = _entries(_tables(data["clip"], f"{path}: 'clip'"), f"{path}: clip", ENTRY_KEYS, resolver, folder)
     layers = data.get("layer", [])
     if "layer" in data:
@@ -450,8 +498,9 @@ def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None)
     return Timeline(entries, stack, tuple(resolver.table), root_motion, tuple(resolver.warnings), held)
 
 
-def timeline_from_option(value: str, asset: Asset, *, limits: Limits | None = None) -> Timeline:
-    """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, else the shorthand."""
+def timeline_from_option(value: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto") -> Timeline:
+    """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, else the shorthand;
+    ``retarget`` is ``--retarget`` (auto, names or a role map path)."""
     if Path(value).suffix.lower() in (".toml", ".json"):
-        return load_timeline_file(value, asset, limits=limits)
-    return parse_timeline(value, asset, limits=limits)
+        return load_timeline_file(value, asset, limits=limits, retarget=retarget)
+    return parse_timeline(value, asset, limits=limits, retarget=retarget)

@@ -12,7 +12,7 @@
     out = "renders/{model}-{anim}.mp4"  # {model}: file stem, {anim}: clip name, filesystem-safe
 
 Any render option is a key, by its long name without dashes. Relative paths (model, out, a
-timeline file, an environment) are relative to the manifest's folder. Everything is checked before anything is
+timeline file, an environment, a role map) are relative to the manifest's folder. Everything is checked before anything is
 rendered. Mistakes in the manifest itself (unknown key, bad value, a glob matching nothing, two
 jobs writing one output) raise OptionError naming the job and the key. A problem that depends on
 a model's contents (the file is corrupt, the clip is not in it, two clip names that give one file
@@ -45,7 +45,7 @@ from skinrender.inputs import read_regular
 from skinrender.job import RenderJob
 from skinrender.limits import Limits
 from skinrender.loading import load_model
-from skinrender.options import canonical, merge_options, spans_text
+from skinrender.options import RETARGET_MODES, canonical, merge_options, spans_text
 from skinrender.output.lock import output_key
 from skinrender.output.targets import parse_target
 from skinrender.output.video import check_video_size
@@ -270,6 +270,8 @@ def _expand(values: dict, folder: str, prefix: str, models: _LastModel) -> list[
     timeline = values.get("timeline")
     if isinstance(timeline, str) and timeline.lower().endswith(TIMELINE_FILE_SUFFIXES):
         timeline = os.path.join(folder, timeline)
+    if template.retarget is not None and template.retarget not in RETARGET_MODES:  # a role map file
+        template = replace(template, retarget=os.path.join(folder, os.path.expanduser(template.retarget)))
     if template.lighting.environment is not None:
         environment = os.path.join(folder, os.path.expanduser(template.lighting.environment))
         template = replace(template, lighting=replace(template.lighting, environment=environment))
@@ -295,7 +297,12 @@ def _planned(label: str, asset, render: RenderJob, shown: str | None, templated:
     """The job with its frame range, or with ``error`` when the model cannot play it."""
     try:
         timeline = resolve_timeline(
-            asset, render.timeline, root_motion=render.root_motion, root_joint=render.root_joint, limits=render.limits
+            asset,
+            render.timeline,
+            root_motion=render.root_motion,
+            root_joint=render.root_joint,
+            retarget=render.retarget,
+            limits=render.limits,
         )
         length = sequence_length(render.time, render.camera, timeline_length(asset, timeline))
         plan = plan_frames(render.time, length, max_frames=render.limits.max_frames)

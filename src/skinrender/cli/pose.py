@@ -36,7 +36,12 @@ def run(args: argparse.Namespace) -> int:
     job = RenderJob.from_options(given_options(args))
     asset = load_model(job.model, job.limits)
     timeline = resolve_timeline(
-        asset, job.timeline, root_motion=job.root_motion, root_joint=job.root_joint, limits=job.limits
+        asset,
+        job.timeline,
+        root_motion=job.root_motion,
+        root_joint=job.root_joint,
+        retarget=job.retarget,
+        limits=job.limits,
     )
     arrays, meta = compute_pose(
         asset,

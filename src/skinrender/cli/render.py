@@ -84,7 +84,12 @@ def dry_run(job: RenderJob, report: str | None) -> int:
 
     asset = load_model(job.model, job.limits)
     timeline = resolve_timeline(
-        asset, job.timeline, root_motion=job.root_motion, root_joint=job.root_joint, limits=job.limits
+        asset,
+        job.timeline,
+        root_motion=job.root_motion,
+        root_joint=job.root_joint,
+        retarget=job.retarget,
+        limits=job.limits,
     )
     length = sequence_length(job.time, job.camera, timeline_length(asset, timeline))
     plan = plan_frames(job.time, length, max_frames=job.limits.max_frames)
