@@ -29,7 +29,15 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["MAP_FILE_BYTES", "check_map_joints", "missing_hint", "read_role_map", "rig_roles"]
+__all__ = [
+    "MAP_FILE_BYTES",
+    "check_map_joints",
+    "is_humanoid",
+    "missing_hint",
+    "read_role_map",
+    "require_roles",
+    "rig_roles",
+]
 
 MAP_FILE_BYTES = 1024**2  # a map names at most a few hundred joints
 
@@ -85,22 +93,31 @@ def check_map_joints(path: str, roles: Mapping[str, str], rigs: Iterable[tuple[s
         )
 
 
-def rig_roles(nodes: Nodes, skins: Iterable[Skin], given: Mapping[str, str], label: str, what: str) -> dict[str, int]:
+def rig_roles(nodes: Nodes, skins: Iterable[Skin], given: Mapping[str, str]) -> dict[str, int]:
     """The roles of one rig (:func:`~skinrender.anim.roles.find_roles`), the map's joints this
-    rig has set by hand. TimelineError (exit 2) naming the required roles it lacks; ``label`` is
-    the rig's file and ``what`` the clip being retargeted."""
+    rig has set by hand (a name held by several nodes: the skin joint, then the shallowest)."""
     skins = tuple(skins)
+    in_skin = {int(j) for skin in skins for j in skin.joints}
     preferred = {}
     for role, joint in given.items():
         found = [i for i, name in enumerate(nodes.names) if name == joint]
         if found:
-            in_skin = {int(j) for skin in skins for j in skin.joints}
             preferred[role] = min(found, key=lambda i: (i not in in_skin, int(nodes.depth[i]), i))
-    roles = find_roles(nodes, skins, preferred)
+    return find_roles(nodes, skins, preferred)
+
+
+def is_humanoid(roles: Mapping[str, int]) -> bool:
+    """Whether a rig looks humanoid at all (its hips and head found): ``auto`` plays the clips
+    of a rig that does not by node name, as before retargeting existed."""
+    return "hips" in roles and "head" in roles
+
+
+def require_roles(roles: Mapping[str, int], label: str, what: str) -> None:
+    """TimelineError (exit 2) naming the required roles ``roles`` lacks; ``label`` is the rig's
+    file and ``what`` the clip being retargeted."""
     missing = missing_roles(roles)
     if missing:
         raise TimelineError(
             f"{label}: cannot retarget {what}: no joint found for the required role(s) "
             f"{', '.join(missing)}; {missing_hint(missing)}"
         )
-    return roles

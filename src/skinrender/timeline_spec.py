@@ -50,7 +50,7 @@ from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineEr
 from skinrender.gltf import Limits, load_asset
 from skinrender.inputs import open_regular
 from skinrender.options import RETARGET_MODES, ROOT_MOTIONS, retarget
-from skinrender.rolemap import check_map_joints, read_role_map, rig_roles
+from skinrender.rolemap import check_map_joints, is_humanoid, read_role_map, require_roles, rig_roles
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -157,25 +157,28 @@ class _Resolver:
             mode = os.path.normpath(os.path.join(folder, mode))
         key = (path, clip.index, mode)
         if key not in self.remapped:
-            if mode == "names" or (mode == "auto" and same_rig(other.nodes, self.asset.nodes)):
-                made = self._remap(clip, other, path, file)
-            else:
-                made = self._retargeted(clip, other, path, file, mode)
             self.remapped[key] = len(self.table)
-            self.table.append(made)
+            self.table.append(self._made(clip, other, path, file, mode))
         return self.remapped[key]
 
-    def _retargeted(self, clip: Clip, other: Asset, path: str, file: str, mode: str) -> Clip:
-        """``clip`` of another rig retargeted onto the model by humanoid roles (``mode``: auto or a map)."""
+    def _made(self, clip: Clip, other: Asset, path: str, file: str, mode: str) -> Clip:
+        """``clip`` of another file for this model: matched by name (``names``; ``auto`` for the
+        same rig, or where either rig is not humanoid) or retargeted by humanoid roles."""
+        if mode == "names" or (mode == "auto" and same_rig(other.nodes, self.asset.nodes)):
+            return self._remap(clip, other, path, file)
         given: dict[str, str] = {}
         if mode != "auto":
             if mode not in self.maps:
                 self.maps[mode] = read_role_map(mode, self.limits if self.limits is not None else Limits())
                 check_map_joints(mode, self.maps[mode], ((path, other.nodes), (self.asset.path, self.asset.nodes)))
             given = self.maps[mode]
+        source = rig_roles(other.nodes, other.skins, given)
+        target = rig_roles(self.asset.nodes, self.asset.skins, given)
+        if mode == "auto" and not (is_humanoid(source) and is_humanoid(target)):
+            return self._remap(clip, other, path, file)
         what = f"animation {clip.name!r} of {path}"
-        source = rig_roles(other.nodes, other.skins, given, path, what)
-        target = rig_roles(self.asset.nodes, self.asset.skins, given, self.asset.path, what)
+        require_roles(source, path, what)
+        require_roles(target, self.asset.path, what)
         return retarget_clip(
             clip, other.nodes, self.asset.nodes, source, target, index=len(self.table), name=f"{file}:{clip.name}"
         )

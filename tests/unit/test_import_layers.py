@@ -47,6 +47,7 @@ FLOORS = {
         "api",
         "review",
         "timeline_spec",
+        "rolemap",
     },
     "batch": {"batch"},
     "cli": {"cli", "__main__"},

@@ -27,6 +27,7 @@ SAMPLES = {
     "timeline": ("a@0, b@1+0.5", "a@0, b@1+0.5"),
     "root_motion": ("in-place", "in-place"),
     "root_joint": ("Body", "Body"),
+    "retarget": ("names", "names"),
     "out": ("video.mp4", "video.mp4"),
     "first_number": ("1001", 1001),
     "overwrite": (None, True),

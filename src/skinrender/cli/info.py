@@ -47,10 +47,14 @@ JOINTS_WIDTH = 110  # the animated-joints lines of the text form wrap here
 
 
 def describe(asset: Asset, label: str) -> dict:
+    from skinrender.anim.roles import find_roles, missing_roles
     from skinrender.anim.rootmotion import body_joint
+    from skinrender.rolemap import missing_hint
 
     nodes = asset.nodes
     root = body_joint(asset)
+    roles = find_roles(nodes, asset.skins)
+    missing = missing_roles(roles)
     return {
         "model": label,
         "generator": asset.generator,
@@ -78,6 +82,11 @@ def describe(asset: Asset, label: str) -> dict:
             for i, skin in enumerate(asset.skins)
         ],
         "root_joint": None if root is None else nodes.names[root],  # what in-place holds without --root-joint
+        "roles": {  # the humanoid roles --retarget matches another rig's motion by
+            "found": {role: nodes.names[i] for role, i in roles.items()},
+            "missing": missing,
+            "how_to_supply": missing_hint(missing) if missing else None,
+        },
         "materials": [
             {
                 "index": i,
@@ -153,6 +162,21 @@ def format_text(info: dict) -> str:
         lines.append("  (none)")
     if info["root_joint"] is not None:
         lines.append(f"root joint (held by --root-motion in-place): {info['root_joint']}")
+    roles = info["roles"]
+    found = ", ".join(f"{role} = {joint}" for role, joint in roles["found"].items())
+    lines += textwrap.wrap(
+        f"humanoid roles ({len(roles['found'])} found, for --retarget): {found or 'none'}",
+        width=JOINTS_WIDTH,
+        subsequent_indent="    ",
+        break_on_hyphens=False,
+    )
+    if roles["missing"]:
+        lines += textwrap.wrap(
+            f"missing required roles: {', '.join(roles['missing'])}; {roles['how_to_supply']}",
+            width=JOINTS_WIDTH,
+            subsequent_indent="    ",
+            break_on_hyphens=False,
+        )
     lines.append(f"materials ({len(info['materials'])}):")
     lines += [
         f"  {m['index']:<3d} {m['name'] or '(unnamed)':<28s} {m['alpha_mode'].lower()}"
