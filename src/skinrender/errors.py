@@ -124,6 +124,7 @@ class AnimationNotFoundError(InputError):
         import difflib
 
         self.name = name
+        self.path = path
         self.available = list(available)
         lines = [f"animation {name!r} not found in {path}."]
         if available:

@@ -12,7 +12,7 @@ from skinrender.anim.rootmotion import body_joint, figure_root, pin_root, skin_j
 from skinrender.anim.sample import rest_pose
 from skinrender.anim.timeline import ClipStates, Timeline, evaluate_timeline
 from skinrender.asset import Asset
-from skinrender.errors import OptionError
+from skinrender.errors import AnimationNotFoundError, OptionError
 from skinrender.limits import Limits
 from skinrender.options import RootMotion
 from skinrender.timeline_spec import timeline_from_option
@@ -37,16 +37,20 @@ def resolve_timeline(
     of other rigs play: auto, names or a role map file. ``limits`` bound loading clips from other
     files (the model's limits).
     """
-    if not asset.clips:
-        if spec is not None:
-            raise OptionError(
-                f"{asset.path}: has no animations, so {{anim}} and {{timeline}} cannot be used",
-                names=("anim", "timeline"),
-            )
+    if not asset.clips and spec is None:
         return Timeline(entries=())
-    timeline = timeline_from_option(
-        spec if spec is not None else "#0", asset, limits=limits, retarget=retarget or "auto"
-    )
+    try:
+        timeline = timeline_from_option(
+            spec if spec is not None else "#0", asset, limits=limits, retarget=retarget or "auto"
+        )
+    except AnimationNotFoundError as exc:
+        if asset.clips or exc.path != asset.path:
+            raise
+        # A model without clips of its own plays clips of other files only.
+        raise OptionError(
+            f"{asset.path}: has no animations, so {{anim}} and {{timeline}} can only name clips of other files",
+            names=("anim", "timeline"),
+        ) from None
     if root_motion is not None:
         timeline = replace(timeline, root_motion=root_motion)
     if root_joint is not None:
