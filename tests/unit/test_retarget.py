@@ -259,3 +259,23 @@ file = "{rigs["t_pose"]}"
         1.0,
         atol=1e-9,
     )
+
+
+def test_the_quaternion_pose_of_a_uniformly_scaled_rig_equals_its_world_matrices(rigs):
+    from skinrender.anim.retarget import _posed, world_rotations
+
+    asset = load_asset(str(rigs["a_pose"]))  # an armature at scale 0.01, joints with other axes
+    pose = rest_pose(asset.nodes, len(TIMES))
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=pose.rotation.shape)
+    pose.rotation[:] = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    pose.translation[:] += rng.normal(size=pose.translation.shape)
+    every = np.arange(asset.nodes.count)
+    rotation, position = _posed(asset.nodes, pose, every)
+    world = local_to_model(asset.nodes, pose)
+    np.testing.assert_allclose(position, world[..., :3, 3], atol=1e-9)
+    np.testing.assert_allclose(np.abs(quat.dot(rotation, world_rotations(world))), 1.0, atol=1e-9)
+    pose.scale[:, 2, 0] *= 2.0  # not uniform: the matrices' path, the same numbers
+    rotation, position = _posed(asset.nodes, pose, every)
+    world = local_to_model(asset.nodes, pose)
+    np.testing.assert_allclose(position, world[..., :3, 3], atol=1e-12)

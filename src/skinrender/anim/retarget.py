@@ -33,10 +33,12 @@ from collections.abc import Mapping
 import numpy as np
 
 from skinrender.anim.hierarchy import local_to_model
+from skinrender.anim.pose import LocalPose
 from skinrender.anim.roles import CHAINS, chain_parent
 from skinrender.anim.sample import rest_pose, sample_clip
 from skinrender.asset import Channel, Clip, Nodes
 from skinrender.maths import quat
+from skinrender.maths.transform import trs_to_matrix
 
 __all__ = ["REST_TOLERANCE_DEGREES", "retarget_clip", "same_rig", "world_rotations"]
 
@@ -49,16 +51,45 @@ _UP = np.array([0.0, 1.0, 0.0])
 def world_rotations(world: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) of the rotation part of world matrices (..., 4, 4).
 
-    The 3x3 block is orthonormalised as its polar factor, so a scaled parent (an armature at
-    scale 0.01) or a little shear still gives the nearest rotation.
+    Each column of the 3x3 block is divided by its length (an armature at scale 0.01) and the
+    quaternion of the result normalised: the rotation itself for any scale that is uniform per
+    node, the nearest one to rounding for a little shear. A mirrored block (negative determinant)
+    gives the rotation of its reflection through the x axis.
     """
-    u, _, vt = np.linalg.svd(world[..., :3, :3])
-    rotation = u @ vt
-    mirrored = np.linalg.det(rotation) < 0.0  # a mirrored node: take the rotation of its reflection
+    basis = world[..., :3, :3] / np.linalg.norm(world[..., :3, :3], axis=-2, keepdims=True)
+    mirrored = np.einsum("...i,...i->...", np.cross(basis[..., :, 0], basis[..., :, 1]), basis[..., :, 2]) < 0.0
     if np.any(mirrored):
-        u[mirrored, :, 2] *= -1.0
-        rotation = u @ vt
-    return quat.from_matrix(rotation)
+        basis = np.where(mirrored[..., None, None], basis * np.array([-1.0, 1.0, 1.0]), basis)
+    return quat.from_matrix(basis)
+
+
+def _posed(nodes: Nodes, pose: LocalPose, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations (F, len(which), 4) of the nodes ``which`` and positions (F, N, 3) of every node.
+
+    Where every scale is uniform and positive and every ``matrix`` node is plain TRS (as rigs
+    are; float32 files round 0.01 to within 1e-5 of it), they are composed as quaternions level by
+    level, at a fraction of the cost of 4x4 world matrices; otherwise they come from the world
+    matrices (:func:`world_rotations`).
+    """
+    scale = pose.scale
+    fixed = np.flatnonzero(nodes.has_matrix & ~pose.animated)
+    plain = np.allclose(
+        trs_to_matrix(nodes.translation[fixed], nodes.rotation[fixed], nodes.scale[fixed]), nodes.matrix[fixed]
+    )
+    if not (plain and np.all(scale > 0.0) and np.allclose(scale, scale[..., :1], rtol=1e-5, atol=0.0)):
+        world = local_to_model(nodes, pose)
+        return world_rotations(world[:, which]), world[..., :3, 3]
+    rotation, position = quat.normalize(pose.rotation), pose.translation.copy()
+    size = scale[..., 0].copy()  # (F, N): each node's world scale
+    bounds = np.searchsorted(nodes.depth, np.arange(1, int(np.max(nodes.depth, initial=0)) + 2))
+    for start, stop in itertools.pairwise(bounds):  # parents precede children: one level at a time
+        up = nodes.parent[start:stop]
+        position[:, start:stop] = position[:, up] + size[:, up, None] * quat.rotate(
+            rotation[:, up], position[:, start:stop]
+        )
+        rotation[:, start:stop] = quat.multiply(rotation[:, up], rotation[:, start:stop])
+        size[:, start:stop] *= size[:, up]
+    return rotation[:, which], position
 
 
 def _rest_world(nodes: Nodes) -> np.ndarray:
@@ -180,8 +211,8 @@ def retarget_clip(
     # B_r = W_s0^-1 * Y^-1 * A_r * W_g0, constant over time: W_g(t) = Y * W_s(t) * B_r.
     b = quat.multiply(quat.conjugate(w_s0), quat.multiply(quat.conjugate(turn), quat.multiply(a, w_g0[g])))
 
-    world_s = local_to_model(source, sample_clip(clip, source, times))  # (K, Ns, 4, 4)
-    w_s = quat.multiply(up_motion, world_rotations(world_s[:, s]))  # (K, R, 4)
+    rotations_s, positions_s = _posed(source, sample_clip(clip, source, times), s)  # (K, R, 4), (K, Ns, 3)
+    w_s = quat.multiply(up_motion, rotations_s)
     w_g = quat.multiply(turn, quat.multiply(w_s, b))
 
     # World rotations of every target node at each key, level by level: a role's from the
@@ -204,8 +235,8 @@ def retarget_clip(
 
     # The hips: height over the ground scaled by k, travel from where the target stands at rest.
     scale = height_g / height_s
-    hips_s = quat.rotate(up_motion, world_s[:, source_roles["hips"], :3, 3])  # (K, 3)
-    feet_s = quat.rotate(up_motion, world_s[:, [source_roles[r] for r in _FEET if r in source_roles], :3, 3])
+    hips_s = quat.rotate(up_motion, positions_s[:, source_roles["hips"]])  # (K, 3)
+    feet_s = quat.rotate(up_motion, positions_s[:, [source_roles[r] for r in _FEET if r in source_roles]])
     ground_s = feet_s[..., 1].min()
     hips_g = p_g0[target_roles["hips"]]
     travel = quat.rotate(turn, hips_s - hips_s[0]) * scale
