@@ -40,6 +40,7 @@ def test_every_example_is_tested():
         "04_turntable.sh",
         "05_golden_test.py",
         "06_layered_walk.sh",
+        "07_retarget.sh",
     ]
 
 
@@ -101,3 +102,18 @@ def test_06_layered_walk_renders_the_layered_robot(gl_ctx, tmp_path, monkeypatch
     frames = video_frames(tmp_path / "out" / "layered_walk.mp4")
     assert frames.shape == (10, 48, 64, 3)  # 2.5 s at 4 fps
     assert all(not np.array_equal(a, b) for a, b in itertools.pairwise(frames))  # it moves throughout
+
+
+@pytest.mark.models
+@pytest.mark.skipif(
+    not (MODELS / "Xbot.glb").is_file() or not (MODELS / "Michelle.glb").is_file(),
+    reason=f"real-world models not present at {MODELS}",
+)
+def test_07_retarget_renders_xbot_dancing_the_samba(gl_ctx, tmp_path, monkeypatch):
+    monkeypatch.setenv("SKINRENDER_MODELS", str(MODELS))
+    run_example("07_retarget.sh", tmp_path)
+    frames = video_frames(tmp_path / "out" / "xbot_samba.mp4")
+    assert frames.shape == (8, 48, 64, 3)  # 2 s at 4 fps
+    assert all(not np.array_equal(a, b) for a, b in itertools.pairwise(frames))  # it dances throughout
+    mapped = iio.imread(tmp_path / "out" / "xbot_samba_mapped.png")
+    assert mapped.shape[:2] == (48, 64) and np.ptp(mapped[..., :3]) > 50
