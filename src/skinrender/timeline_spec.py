@@ -179,9 +179,12 @@ class _Resolver:
         what = f"animation {clip.name!r} of {path}"
         require_roles(source, path, what)
         require_roles(target, self.asset.path, what)
-        return retarget_clip(
-            clip, other.nodes, self.asset.nodes, source, target, index=len(self.table), name=f"{file}:{clip.name}"
-        )
+        try:
+            return retarget_clip(
+                clip, other.nodes, self.asset.nodes, source, target, index=len(self.table), name=f"{file}:{clip.name}"
+            )
+        except ValueError as exc:
+            raise TimelineError(f"{path}: cannot retarget {what} onto {self.asset.path}: {exc}") from None
 
     def _remap(self, clip: Clip, other: Asset, path: str, file: str) -> Clip:
         nodes = self.asset.nodes

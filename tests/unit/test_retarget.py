@@ -279,3 +279,36 @@ def test_the_quaternion_pose_of_a_uniformly_scaled_rig_equals_its_world_matrices
     rotation, position = _posed(asset.nodes, pose, every)
     world = local_to_model(asset.nodes, pose)
     np.testing.assert_allclose(position, world[..., :3, 3], atol=1e-12)
+
+
+def test_a_manifest_reads_retarget_with_a_map_relative_to_it(rigs, tmp_path):
+    from skinrender.batch.manifest import load_manifest
+
+    (tmp_path / "maps").mkdir()
+    (tmp_path / "maps" / "roles.toml").write_text('[roles]\nhips = "Hips"\n')
+    (tmp_path / "maps" / "bad.toml").write_text('[roles]\nhipz = "Hips"\n')
+    manifest = tmp_path / "batch.toml"
+    (tmp_path / "show.toml").write_text(f'[[clip]]\nanim = "dance"\nfile = "{rigs["t_pose"]}"\n')
+    manifest.write_text(
+        f"""
+[defaults]
+model = "{rigs["a_pose"]}"
+timeline = "show.toml"
+[[job]]
+retarget = "maps/roles.toml"
+out = "good.mp4"
+[[job]]
+retarget = "maps/bad.toml"
+out = "bad.mp4"
+"""
+    )
+    good, bad = load_manifest(str(manifest))
+    assert good.render.retarget == str(tmp_path / "maps" / "roles.toml") and good.error is None
+    assert bad.error is not None and "'hipz'" in bad.error and "not humanoid role" in bad.error
+
+
+def test_a_rig_whose_hips_do_not_rest_above_its_feet_cannot_be_retargeted_onto(rigs, tmp_path):
+    upside_down = {role: p * [1.0, -1.0, 1.0] for role, p in rest_positions().items()}
+    path = builders.save(humanoid(MIXAMO, positions=upside_down, axes=random_rotations(3)), tmp_path, "flipped")
+    with pytest.raises(TimelineError, match="cannot retarget .* hips do not rest above its feet"):
+        resolve_timeline(load_asset(str(path)), f"{rigs['t_pose']}:dance")

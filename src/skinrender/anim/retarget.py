@@ -176,11 +176,16 @@ def retarget_clip(
     Returns
     -------
     Clip on ``target``'s nodes, LINEAR, keyed at the source's key times, of the same duration
+
+    Raises
+    ------
+    ValueError
+        A rig whose hips do not rest above its feet (its up is not +Y, or its roles are wrong).
     """
     roles = tuple(r for r in source_roles if r in target_roles)
     up_rest = quat.identity() if up_rest is None else np.asarray(up_rest, dtype=np.float64)
     up_motion = quat.identity() if up_motion is None else np.asarray(up_motion, dtype=np.float64)
-    times = np.unique(np.concatenate([c.times for c in clip.channels]))
+    times = np.unique(np.concatenate([c.times for c in clip.channels] or [np.zeros(1)]))
     s = np.array([source_roles[r] for r in roles])
     g = np.array([target_roles[r] for r in roles])
 
@@ -194,6 +199,9 @@ def retarget_clip(
     # A_r per role, top-down so that a role without a next role can take its chain parent's.
     height_g = p_g0[target_roles["hips"], 1] - _ground_height(p_g0, target_roles)
     height_s = p_s0[source_roles["hips"], 1] - _ground_height(p_s0, source_roles)
+    if not (height_g > 0.0 and height_s > 0.0):  # k would flip the body or divide by 0
+        which = "the model's" if not height_g > 0.0 else "the clip's rig's"
+        raise ValueError(f"{which} hips do not rest above its feet, so its height cannot scale the motion")
     arcs: dict[str, np.ndarray] = {}
     for role in roles:
         following = _next_role(role, roles)
@@ -204,8 +212,8 @@ def retarget_clip(
             if min(np.linalg.norm(d_g) / height_g, np.linalg.norm(d_s) / height_s) > _SHORTEST:
                 arc = _arc(d_g / np.linalg.norm(d_g), d_s / np.linalg.norm(d_s))
         if arc is None:
-            parent = chain_parent(role, arcs)
-            arc = arcs[parent] if parent is not None else quat.identity()
+            above = chain_parent(role, arcs)
+            arc = arcs[above] if above is not None else quat.identity()
         arcs[role] = arc
     a = np.stack([arcs[r] for r in roles])
     # B_r = W_s0^-1 * Y^-1 * A_r * W_g0, constant over time: W_g(t) = Y * W_s(t) * B_r.

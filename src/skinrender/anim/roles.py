@@ -195,7 +195,7 @@ def missing_roles(roles: Mapping[str, int]) -> list[str]:
     return [role for role in REQUIRED if role not in roles]
 
 
-def chain_parent(role: str, roles: Mapping[str, int]) -> str | None:
+def chain_parent(role: str, roles: Mapping[str, object]) -> str | None:
     """The nearest role above ``role`` in ``roles``: up its own chain, then where the chain hangs
     (arms from the upper chest, chest or spine, legs from the hips, fingers from the hand)."""
     chain = next(c for c in CHAINS if role in c)
