@@ -232,7 +232,7 @@ class _Resolver:
                 f"{path}: animation {clip.name!r}: {len(names)} joint(s) rest in another "
                 f"orientation than in {self.asset.path} ({', '.join(names[:5])}"
                 f"{' ...' if len(names) > 5 else ''}); the clip is applied as it is, not "
-                "retargeted, so it will not look as it does on its own rig"
+                "retargeted, so it will not look as it does on its own rig (--retarget auto retargets humanoid rigs)"
             )
 
     def nodes_named(self, name: object, where: str) -> list[int]:
