@@ -312,3 +312,32 @@ def test_a_rig_whose_hips_do_not_rest_above_its_feet_cannot_be_retargeted_onto(r
     path = builders.save(humanoid(MIXAMO, positions=upside_down, axes=random_rotations(3)), tmp_path, "flipped")
     with pytest.raises(TimelineError, match="cannot retarget .* hips do not rest above its feet"):
         resolve_timeline(load_asset(str(path)), f"{rigs['t_pose']}:dance")
+
+
+def test_retargeted_clips_blend_and_take_from_to_and_loop_modes_like_any_clip(rigs, tmp_path):
+    timeline_file = tmp_path / "show.toml"
+    timeline_file.write_text(
+        f"""[[clip]]
+anim = "dance"
+file = "{rigs["t_pose"]}"
+from = 0.4
+to = 1.2
+loop = "pingpong"
+
+[[clip]]
+anim = "wave"
+file = "{rigs["t_pose"]}"
+start = 2.0
+blend = 0.5
+"""
+    )
+    target = load_asset(str(rigs["a_pose"]))
+    timeline = resolve_timeline(target, str(timeline_file))
+    dance, wave = (timeline.clips[e.clip] for e in timeline.entries)
+    pose, _ = evaluate_timeline(timeline, target.nodes, np.array([0.5, 1.1, 3.0]))
+    # pingpong over 0.4 .. 1.2: t = 0.5 plays 0.9, t = 1.1 plays 1.2 - 0.3 = 0.9 on the way back
+    expected = sample_clip(dance, target.nodes, np.array([0.9, 0.9]))
+    np.testing.assert_allclose(np.abs(quat.dot(pose.rotation[:2], expected.rotation)), 1.0, atol=1e-9)
+    # after the blend the wave alone (its clip time: fmod(3.0, 1.6) = 1.4)
+    alone = sample_clip(wave, target.nodes, np.array([1.4]))
+    np.testing.assert_allclose(np.abs(quat.dot(pose.rotation[2:], alone.rotation)), 1.0, atol=1e-9)
