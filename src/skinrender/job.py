@@ -85,13 +85,14 @@ class OutputSpec:
 
     path: str = _default("out")
     crf: int = _default("crf")
-    preset: str = _default("preset")
+    preset: str | None = None  # None: the encoder's own (medium for x264 and x265)
     codec: str | None = None  # None: the container's default
     exr_float: bool = False
     exr_depth: bool = False
     pad: bool = False  # pad odd sizes for video instead of refusing
     first_number: int = _default("first_number")  # the number of frame 0 on disk (image sequences)
     existing: ExistingPolicy = "refuse"  # neither --overwrite nor --skip-existing
+    thumbnail_time: float | None = None  # the review's frame, seconds into the render (None: review.batch picks)
 
 
 @dataclass(frozen=True)

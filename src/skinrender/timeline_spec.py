@@ -3,15 +3,19 @@
 Shorthand (``--anim``, ``--timeline``)::
 
     hip-hop@0, rumba@3+0.5, moves/wave.glb:Wave@6+1     [FILE.glb:]NAME[@START[+BLEND]]; NAME or #INDEX
+    walk.bvh@0, run.bvh:0@3+0.5                         FILE.bvh[:0][@START[+BLEND]]: its one motion
 
 Entries are split on ',' and each entry on its last '@', so clip names may contain spaces, '-',
-':', '|', '.' or '@' (but not ','; use a file for those). A prefix ending in ``.glb:`` or
-``.gltf:`` names another file whose clip is played on this model, matched by node name; a
-relative path there is relative to the current folder.
+':', '|', '.' or '@' (but not ','; use a file for those). A prefix ending in ``.glb:``, ``.gltf:``
+or ``.bvh:`` names another file whose clip is played on this model, matched by node name; a
+relative path there is relative to the current folder. A BVH file holds one clip: ``walk.bvh``,
+``walk.bvh:0`` (and in files, ``file = "walk.bvh"`` without ``anim``) name it. A whole ``--anim``
+value ending in ``.bvh`` is that file alone, whatever characters its path holds.
 
 A clip of another rig is retargeted (DESIGN 4c; ``skinrender.anim.retarget``) rather than matched
-by name: ``retarget`` (``--retarget``, or the entry key) is ``auto`` (retarget when the two rigs'
-shared joints rest in other orientations, or share none), ``names`` or a ``.toml`` role map.
+by name: ``retarget`` (``--retarget``, or the entry key) is ``auto`` (retarget a BVH clip, and a
+glTF clip when the two rigs' shared joints rest in other orientations or they share none),
+``names`` or a ``.toml`` role map.
 
 A file (``.toml`` or ``.json``) has ``[[clip]]`` tables (the base layer), optional ``[[layer]]``
 tables, each with its own ``[[layer.clip]]`` tables, an optional ``root_motion`` and an optional
@@ -46,9 +50,12 @@ from skinrender.anim.retarget import REST_TOLERANCE_DEGREES, retarget_clip, same
 from skinrender.anim.rootmotion import skin_joint_named
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset, Channel, Clip
+from skinrender.bvh import is_bvh
+from skinrender.bvh.up import motion_direction, rest_direction, up_rotation
 from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineError
-from skinrender.gltf import Limits, load_asset
 from skinrender.inputs import open_regular
+from skinrender.limits import Limits
+from skinrender.loading import load_clip_source
 from skinrender.options import RETARGET_MODES, ROOT_MOTIONS, retarget
 from skinrender.rolemap import check_map_joints, is_humanoid, read_role_map, require_roles, rig_roles
 
@@ -71,6 +78,7 @@ MAX_NESTING = 8  # containers deep; a real timeline file needs 5 (root, layer li
 MAX_FILE_BYTES = 4 * 1024**2
 GRAMMAR = (
     'Timeline grammar: [FILE.glb:]NAME[@START[+BLEND]], ... in seconds, e.g. "hip-hop@0, rumba@3+0.5, flair@6+1";\n'
+    "  FILE.bvh[:0] plays a BVH file's motion.\n"
     "  NAME is a clip name or #INDEX, START (default 0) must not decrease, BLEND >= 0 (default 0: a cut).\n"
     "  Files (.toml/.json): [[clip]] tables with keys anim, start (default 0), blend, ease (linear|smoothstep),\n"
     "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file,\n"
@@ -81,7 +89,8 @@ GRAMMAR = (
 )
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _WHEN = re.compile(rf"\s*(?P<start>{_NUMBER})\s*(?:\+\s*(?P<blend>{_NUMBER})\s*)?")
-_FILE_PREFIX = re.compile(r"(?P<file>.+?\.(?:glb|gltf)):(?P<name>.+)", re.IGNORECASE | re.DOTALL)
+_FILE_PREFIX = re.compile(r"(?P<file>.+?\.(?:glb|gltf|bvh)):(?P<name>.+)", re.IGNORECASE | re.DOTALL)
+BVH_CLIP_NAMES = ("", "0", "#0")  # besides the file's stem: how an entry names a BVH file's one clip
 
 
 def _fail(entry: str, problem: str) -> TimelineError:
@@ -110,10 +119,14 @@ def resolve_clip(clips: Sequence[Clip], name_or_index: str, path: str) -> Clip:
 
 
 def split_file_prefix(name: str, clips: Sequence[Clip]) -> tuple[str | None, str]:
-    """``"moves/wave.glb:Wave"`` -> ``("moves/wave.glb", "Wave")``; a clip of this model named
-    exactly ``name`` wins over the prefix reading."""
+    """``"moves/wave.glb:Wave"`` -> ``("moves/wave.glb", "Wave")``, ``"walk.bvh"`` ->
+    ``("walk.bvh", "0")``; a clip of this model named exactly ``name`` wins over the prefix reading."""
+    if any(c.name == name for c in clips):
+        return None, name
+    if is_bvh(name):
+        return name, "0"
     match = _FILE_PREFIX.fullmatch(name)
-    if match is None or any(c.name == name for c in clips):
+    if match is None:
         return None, name
     return match["file"], match["name"]
 
@@ -148,9 +161,9 @@ class _Resolver:
             return resolve_clip(self.asset.clips, anim, self.asset.path).index
         path = os.path.normpath(os.path.join(folder, file))
         if path not in self.loaded:
-            self.loaded[path] = load_asset(path, limits=self.limits)
+            self.loaded[path] = load_clip_source(path, limits=self.limits)
         other = self.loaded[path]
-        clip = resolve_clip(other.clips, anim, path)
+        clip = _bvh_clip(other, anim, path) if is_bvh(path) else resolve_clip(other.clips, anim, path)
         if mode is None:
             mode = self.retarget
         elif mode not in RETARGET_MODES:
@@ -162,9 +175,11 @@ class _Resolver:
         return self.remapped[key]
 
     def _made(self, clip: Clip, other: Asset, path: str, file: str, mode: str) -> Clip:
-        """``clip`` of another file for this model: matched by name (``names``; ``auto`` for the
-        same rig, or where either rig is not humanoid) or retargeted by humanoid roles."""
-        if mode == "names" or (mode == "auto" and same_rig(other.nodes, self.asset.nodes)):
+        """``clip`` of another file for this model: matched by name (``names``; ``auto`` for a
+        glTF clip of the same rig, or where either rig is not humanoid) or retargeted by humanoid
+        roles (``auto`` retargets a BVH clip between humanoids always)."""
+        bvh = is_bvh(path)
+        if mode == "names" or (mode == "auto" and not bvh and same_rig(other.nodes, self.asset.nodes)):
             return self._remap(clip, other, path, file)
         given: dict[str, str] = {}
         if mode != "auto":
@@ -180,13 +195,32 @@ class _Resolver:
         require_roles(source, path, what)
         require_roles(target, self.asset.path, what)
         try:
+            # glTF is +Y up; a BVH file's rest and motion are each stood on +Y (DESIGN 4c, Up).
+            hips, head = source["hips"], source["head"]
+            up = (
+                {
+                    "up_rest": up_rotation(rest_direction(other.nodes, hips, head)),
+                    "up_motion": up_rotation(motion_direction(other, clip, hips, head)),
+                }
+                if bvh
+                else {}
+            )
             return retarget_clip(
-                clip, other.nodes, self.asset.nodes, source, target, index=len(self.table), name=f"{file}:{clip.name}"
+                clip,
+                other.nodes,
+                self.asset.nodes,
+                source,
+                target,
+                index=len(self.table),
+                name=f"{file}:{clip.name}",
+                **up,
             )
         except ValueError as exc:
             raise TimelineError(f"{path}: cannot retarget {what} onto {self.asset.path}: {exc}") from None
 
     def _remap(self, clip: Clip, other: Asset, path: str, file: str) -> Clip:
+        """The one place a clip of another file (glTF or BVH) is applied to this model: today by
+        node name (DESIGN 4b)."""
         nodes = self.asset.nodes
         kept: list[Channel] = []
         sources: list[int] = []  # the node each kept channel animates in the other file
@@ -255,6 +289,16 @@ class _Resolver:
         """(N,) bool: the nodes named and all their descendants."""
         roots = [i for name in names for i in self.nodes_named(name, where)]
         return subtree_mask(self.asset.nodes, np.array(roots, dtype=np.int64))
+
+
+def _bvh_clip(other: Asset, anim: str, path: str) -> Clip:
+    """A BVH file's one clip, named ``""``, ``0``, ``#0`` or by the file's stem."""
+    if not other.clips:
+        raise TimelineError(f"{path}: has no motion (Frames: 0), so it cannot be played")
+    clip = other.clips[0]
+    if anim.strip() not in BVH_CLIP_NAMES + (clip.name,):
+        raise TimelineError(f"{path}: a BVH file holds one motion, so name it {path} or {path}:0 (got {anim!r})")
+    return clip
 
 
 def _check_entries(
@@ -419,10 +463,10 @@ def _entries(
         unknown = sorted(set(table) - set(keys))
         if unknown:
             raise _fail(label, f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(keys)}")
-        anim = table.get("anim")
+        file = table.get("file")
+        anim = table.get("anim", "0" if isinstance(file, str) and is_bvh(file) else None)
         if not isinstance(anim, str):
             raise _fail(label, f"'anim' must be a clip name or '#INDEX' string, got {anim!r}")
-        file = table.get("file")
         if file is not None and not isinstance(file, str):
             raise _fail(label, f"'file' must be a path string, got {file!r}")
         given = table.get("retarget", mode)
@@ -505,8 +549,13 @@ def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None,
 
 
 def timeline_from_option(value: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto") -> Timeline:
-    """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, else the shorthand;
-    ``retarget`` is ``--retarget`` (auto, names or a role map path)."""
+    """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, a ``.bvh`` file's motion
+    (the whole value is the path), else the shorthand; ``retarget`` is ``--retarget`` (auto, names
+    or a role map path)."""
     if Path(value).suffix.lower() in (".toml", ".json"):
         return load_timeline_file(value, asset, limits=limits, retarget=retarget)
+    if is_bvh(value) and not any(c.name == value for c in asset.clips):
+        resolver = _Resolver(asset, limits, retarget)
+        entry = TimelineEntry(clip=resolver.clip("0", value, "."), start=0.0, blend=0.0)
+        return Timeline((entry,), clips=tuple(resolver.table), warnings=tuple(resolver.warnings))
     return parse_timeline(value, asset, limits=limits, retarget=retarget)

@@ -9,6 +9,7 @@
     [[job]]
     model = "characters/*.glb"          # a path or a glob (one job per file, sorted)
     anim = "*"                          # every clip; or a name, '#2'; or timeline = "a@0, b@2+0.5"
+                                        # or BVH files: "mocap/*.bvh" (one output per file)
     out = "renders/{model}-{anim}.mp4"  # {model}: file stem, {anim}: clip name, filesystem-safe
 
 Any render option is a key, by its long name without dashes. Relative paths (model, out, a
@@ -40,6 +41,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from skinrender.asset import Asset
+from skinrender.bvh import is_bvh
+from skinrender.colour import parse_colour
 from skinrender.errors import InputError, InputFileError, OptionError
 from skinrender.inputs import read_regular
 from skinrender.job import RenderJob
@@ -48,7 +51,7 @@ from skinrender.loading import load_model
 from skinrender.options import RETARGET_MODES, canonical, merge_options, spans_text
 from skinrender.output.lock import output_key
 from skinrender.output.targets import parse_target
-from skinrender.output.video import check_video_size
+from skinrender.output.video import check_video
 from skinrender.posing import resolve_timeline, timeline_length
 from skinrender.timeline_spec import resolve_clip
 from skinrender.timing import FrameList, plan_frames, sequence_length
@@ -88,6 +91,8 @@ class BatchJob:
         The frame numbers this job renders (a range, or a FrameList for a list; empty when it failed).
     total : int
         Frames in the job's whole sequence (``--frame-range`` renders part of it).
+    step : float
+        Seconds between its frames (0 when it failed).
     error : str or None
         Why the job cannot run (its model failed to open, its clip is missing, ...).
     templated : bool
@@ -103,6 +108,7 @@ class BatchJob:
     total: int = 0
     error: str | None = None
     templated: bool = False
+    step: float = 0.0
 
     @property
     def frame_count(self) -> int:
@@ -276,13 +282,16 @@ def _expand(values: dict, folder: str, prefix: str, models: _LastModel) -> list[
         environment = os.path.join(folder, os.path.expanduser(template.lighting.environment))
         template = replace(template, lighting=replace(template.lighting, environment=environment))
     templated = any(name is not None for _, name, _, _ in string.Formatter().parse(out))
+    anim = values.get("anim")
+    motions = _file_paths(anim, folder, where, "anim") if isinstance(anim, str) and is_bvh(anim) else None
     jobs = []
-    for model in _model_paths(values.get("model"), folder, where):
+    for model in _file_paths(values.get("model"), folder, where, "model"):
         stem = DANCER_STEM if model is None else _stem(model)
         label = f"{prefix} ({model or DANCER_STEM})"
         try:
             asset = models.get(model, template.limits)
-            specs = _clip_specs(asset, values.get("anim"), timeline)
+            # A BVH file's one motion, named {anim} by the file's stem.
+            specs = [(m, _stem(m)) for m in motions if m] if motions is not None else _clip_specs(asset, anim, timeline)
         except InputError as exc:
             jobs.append(BatchJob(label, model, values.get("anim") or timeline, None, error=str(exc)))
             continue
@@ -308,9 +317,11 @@ def _planned(label: str, asset, render: RenderJob, shown: str | None, templated:
         plan = plan_frames(render.time, length, max_frames=render.limits.max_frames)
         target = parse_target(render.output.path, frame_count=plan.total, first_number=render.output.first_number)
         if target.kind == "video":
-            check_video_size(target.format, render.image.width, render.image.height, render.output.pad)
+            alpha = parse_colour(render.image.background)[3] < 1.0
+            check_video(target.format, render.output, width=render.image.width, height=render.image.height, alpha=alpha)
     except InputError as exc:
-        return BatchJob(label, render.model, shown, render, error=str(exc), templated=templated)
+        error = exc.spelled("key") if isinstance(exc, OptionError) else str(exc)
+        return BatchJob(label, render.model, shown, render, error=error, templated=templated)
     if isinstance(plan.indices, FrameList) and target.kind == "video":
         return BatchJob(
             label,
@@ -321,7 +332,7 @@ def _planned(label: str, asset, render: RenderJob, shown: str | None, templated:
             f"consecutive frames, not frame_range {spans_text(render.time.frame_range or ())}",
             templated=templated,
         )
-    return BatchJob(label, render.model, shown, render, plan.indices, plan.total, templated=templated)
+    return BatchJob(label, render.model, shown, render, plan.indices, plan.total, templated=templated, step=plan.step)
 
 
 def _check_placeholders(out: str, where: str, has_anim: bool) -> None:
@@ -346,17 +357,18 @@ def _check_placeholders(out: str, where: str, has_anim: bool) -> None:
             raise OptionError(f"{where}: key 'out' {out!r}: {{anim}} names a clip, but this job plays a timeline")
 
 
-def _model_paths(model: str | None, folder: str, where: str) -> Sequence[str | None]:
-    if model is None:
+def _file_paths(given: str | None, folder: str, where: str, key: str) -> Sequence[str | None]:
+    """The files a ``model`` (or BVH ``anim``) key names: a path or a glob, relative to ``folder``."""
+    if given is None:
         return [None]
-    pattern = os.path.join(folder, os.path.expanduser(model))
-    if glob.has_magic(model):
+    pattern = os.path.join(folder, os.path.expanduser(given))
+    if glob.has_magic(given):
         found = sorted(p for p in glob.glob(pattern) if os.path.isfile(p))
         if not found:
-            raise OptionError(f"{where}: key 'model': {model!r} matches no files (in {folder})")
+            raise OptionError(f"{where}: key {key!r}: {given!r} matches no files (in {folder})")
         return found
     if not os.path.isfile(pattern):
-        raise OptionError(f"{where}: key 'model': file {pattern} not found")
+        raise OptionError(f"{where}: key {key!r}: file {pattern} not found")
     return [pattern]
 
 

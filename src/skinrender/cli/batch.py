@@ -16,6 +16,11 @@ if TYPE_CHECKING:
     from skinrender.job import ExistingPolicy
 
 HELP = "render the jobs of a manifest"
+USAGE = "MANIFEST [--workers N | --scheduler tcp://HOST:PORT] [--list] [options]"
+EPILOG = """\
+examples:
+  skinrender batch turntables.toml --list
+  skinrender batch turntables.toml --workers 2 --report batch.json"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -69,7 +74,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--gallery",
         default=None,
         metavar="DIR",
-        help="after the batch, write a contact sheet and an HTML gallery of every job into DIR (default: none)",
+        help="after the batch, write a contact sheet and an HTML gallery of every job into DIR; with "
+        "--skip-existing, a gallery skinrender wrote there is refreshed (default: none)",
     )
 
 

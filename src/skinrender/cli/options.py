@@ -18,6 +18,8 @@ from skinrender.options import GROUPS, Option, option, rows
 # Explicit flag > environment > default; read here only (the command line is the one place).
 ENVIRONMENT = {"backend": "SKINRENDER_BACKEND", "device": "SKINRENDER_DEVICE"}
 _DEST = "opt_"  # namespace prefix of table options, apart from the commands' own arguments
+# The epilog note of the commands whose MODEL may be left out.
+DANCER_NOTE = 'Without MODEL the embedded dancer is used (animations "hip-hop", "rumba", "flair").'
 
 
 def add_options(parser: argparse.ArgumentParser, names: Iterable[str] | None = None) -> None:
@@ -84,3 +86,8 @@ def _check_environment(name: str, variable: str, value: str) -> None:
         option(name).convert(value)
     except OptionError as exc:
         raise OptionError(f"{variable}={value!r}: {exc.reason}") from None
+
+
+def table_row(dest: str) -> Option | None:
+    """The row an argument's ``dest`` was generated from; None for a command's own argument."""
+    return option(dest[len(_DEST) :]) if dest.startswith(_DEST) else None
