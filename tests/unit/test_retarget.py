@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fixtures import builders
-from fixtures.humanoids import CMU, MIXAMO, humanoid, random_rotations, rest_positions
+from fixtures.humanoids import CMU, MIXAMO, humanoid, humanoid_bvh, random_rotations, rest_positions
 from skinrender.anim import local_to_model, rest_pose, sample_clip
 from skinrender.anim.timeline import evaluate_timeline
 from skinrender.errors import TimelineError
@@ -341,3 +341,39 @@ blend = 0.5
     # after the blend the wave alone (its clip time: fmod(3.0, 1.6) = 1.4)
     alone = sample_clip(wave, target.nodes, np.array([1.4]))
     np.testing.assert_allclose(np.abs(quat.dot(pose.rotation[2:], alone.rotation)), 1.0, atol=1e-9)
+
+
+def test_a_z_up_bvh_clip_in_centimetres_is_stood_on_y_and_retargeted(rigs, tmp_path):
+    from skinrender.bvh import load_bvh
+    from skinrender.limits import Limits
+
+    frames = np.arange(6) * 0.2
+    path = tmp_path / "zup.bvh"
+    path.write_text(humanoid_bvh(CMU, frames))
+    source = load_bvh(str(path), Limits())
+    target = load_asset(str(rigs["a_pose"]))
+    timeline = resolve_timeline(target, str(path))  # auto: a BVH clip is retargeted
+    clip = timeline.clips[timeline.entries[0].clip]
+    assert clip.name == f"{path}:zup" and len(clip.channels) == len(CMU) + 1
+    p_s = _positions(source, source.clips[0], frames)
+    p_g = _positions(target, clip, frames)
+    s, g = _role_nodes(source, CMU), _role_nodes(target, CMU)
+    z_to_y = np.array([-np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)])  # -90 deg about X: +Z onto +Y
+    turn = np.array([0.0, np.sin(np.pi / 4), 0.0, np.cos(np.pi / 4)])  # the target faces +X
+    for a, b in BONES:
+        d_s = quat.rotate(turn, quat.rotate(z_to_y, p_s[:, s[b]] - p_s[:, s[a]]))
+        d_g = p_g[:, g[b]] - p_g[:, g[a]]
+        np.testing.assert_allclose(
+            d_g / np.linalg.norm(d_g, axis=1, keepdims=True),
+            d_s / np.linalg.norm(d_s, axis=1, keepdims=True),
+            atol=1e-5,
+            err_msg=a,
+        )
+    # Centimetres need no setting: the hips' height over the lowest foot scales by the leg ratio.
+    k = (0.1 + 0.9 * 1.3) / ((0.1 + 0.9) * 100.0)
+    feet = [s[r] for r in ("leftFoot", "rightFoot", "leftToes", "rightToes")]
+    ground_s = p_s[:, feet, 2].min()  # the file's up is z
+    np.testing.assert_allclose(p_g[:, g["hips"], 1], k * (p_s[:, s["hips"], 2] - ground_s), atol=1e-5)
+    # names plays the channels as they are (and finds the CMU names), no retargeting
+    named = resolve_timeline(target, str(path), retarget="names")
+    assert len(named.clips[named.entries[0].clip].channels) == len(source.clips[0].channels)
