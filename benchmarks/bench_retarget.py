@@ -2,19 +2,22 @@
 
     python benchmarks/bench_retarget.py [--smoke]
 
-The mocap clip is Michelle's SambaDance (../shared/models) resampled at 1,000 frames, every
-animated joint keyed at every frame, as a BVH file is (until BVH files load, this stands in for
-one). Rows: Xbot's walk sampled with world matrices for 1,000 frames (the baseline), the mocap
-clip retargeted onto Xbot (``retarget_clip``: sampling and posing the source, the transfer, the
-new clip's keys), and the retargeted clip then posed for 1,000 frames. Target: retargeting at most
-2x the baseline. Without ../shared the embedded dancer's hip-hop stands in for both rigs (the
-numbers then say only that it runs). Prints the best of several runs. ``--smoke``: 10 frames, one run.
+Mocap clips: ../shared/bvh/mocap_xzy.bvh (Z-up, 75 frames) with its frames repeated to 1,000 in
+a temporary file, read by ``load_bvh``; and Michelle's SambaDance (../shared/models) resampled at
+1,000 frames, every animated joint keyed at every frame as in a BVH file. Rows: Xbot's walk
+sampled with world matrices for 1,000 frames (the baseline); each mocap clip retargeted onto Xbot
+(``retarget_clip``: sampling and posing the source, the transfer, the new clip's keys; for the BVH
+file also finding which way it is up); the retargeted clip then posed for 1,000 frames. Target:
+retargeting at most 2x the baseline. Without ../shared the embedded dancer's hip-hop stands in
+for both rigs (the numbers then say only that it runs). Prints the best of several runs.
+``--smoke``: 10 frames, one run.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -25,10 +28,13 @@ from skinrender.anim.retarget import retarget_clip
 from skinrender.anim.roles import find_roles
 from skinrender.anim.sample import clip_time
 from skinrender.asset import Asset, Channel, Clip
+from skinrender.bvh import load_bvh
+from skinrender.bvh.up import motion_direction, rest_direction, up_rotation
 from skinrender.limits import Limits
 from skinrender.loading import load_model
 
 MODELS = Path(__file__).resolve().parents[1].parent / "shared" / "models"
+BVH = MODELS.parent / "bvh" / "mocap_xzy.bvh"
 FRAMES = 1000
 FPS = 100.0
 REPEATS = 9
@@ -43,6 +49,18 @@ def mocap(asset: Asset, clip: Clip, frames: int) -> Clip:
     channels = [Channel(n, "rotation", "LINEAR", times, pose.rotation[:, n].copy()) for n in rotated]
     channels += [Channel(n, "translation", "LINEAR", times, pose.translation[:, n].copy()) for n in moved]
     return Clip(0, f"{clip.name} at {frames} frames", tuple(channels), clip.duration)
+
+
+def repeated_bvh(path: Path, frames: int, folder: str) -> Path:
+    """A copy of the BVH file ``path`` whose motion repeats its frames up to ``frames`` of them."""
+    text = path.read_text()
+    head, motion = text.split("MOTION", 1)
+    lines = [line for line in motion.strip().splitlines()[2:] if line.strip()]
+    rows = [lines[i % len(lines)] for i in range(frames)]
+    frame_time = next(line for line in motion.splitlines() if line.startswith("Frame Time"))
+    out = Path(folder) / f"{path.stem}_{frames}.bvh"
+    out.write_text(f"{head}MOTION\nFrames: {frames}\n{frame_time}\n" + "\n".join(rows) + "\n")
+    return out
 
 
 def best_ms(fn, repeats: int) -> float:
@@ -82,8 +100,37 @@ def main() -> int:
 
     retargeted = retarget()
     baseline = best_ms(pose(target.nodes, own), repeats)
-    rows = [
-        (f"{names[0]}: sample + world matrices", baseline),
+    rows = [(f"{names[0]}: sample + world matrices", baseline)]
+    if BVH.is_file() and target is not source:
+        with tempfile.TemporaryDirectory() as folder:
+            capture = load_bvh(str(repeated_bvh(BVH, frames, folder)), Limits())
+        motion, roles = capture.clips[0], find_roles(capture.nodes)
+
+        def retarget_bvh() -> Clip:
+            hips, head = roles["hips"], roles["head"]
+            up_rest = up_rotation(rest_direction(capture.nodes, hips, head))
+            up_motion = up_rotation(motion_direction(capture, motion, hips, head))
+            return retarget_clip(
+                motion,
+                capture.nodes,
+                target.nodes,
+                roles,
+                target_roles,
+                index=0,
+                name="bvh",
+                up_rest=up_rest,
+                up_motion=up_motion,
+            )
+
+        rows.append(
+            (
+                f"{BVH.name} at {frames} frames ({len(motion.channels)} channels) retargeted onto Xbot",
+                best_ms(retarget_bvh, repeats),
+            )
+        )
+    else:
+        print(f"skipped the BVH row: {BVH} not found")
+    rows += [
         (f"{names[1]} ({len(clip.channels)} channels) retargeted onto {names[2]}", best_ms(retarget, repeats)),
         ("the retargeted clip: sample + world matrices", best_ms(pose(target.nodes, retargeted), repeats)),
     ]
