@@ -120,6 +120,7 @@ class RenderJob:
     root_motion: RootMotion | None = None  # None: the timeline file's root_motion, else "keep"
     root_joint: str | None = None  # None: the timeline file's root_joint, else the body's joint
     retarget: str | None = None  # auto (None), names, or a .toml role map: how clips of other rigs play
+    source_up: str | None = None  # the up axis of retargeted clips' rigs (None: +y for glTF, found for BVH)
     output: OutputSpec = field(default_factory=OutputSpec)
     time: TimeSpec = field(default_factory=TimeSpec)
     image: ImageSpec = field(default_factory=ImageSpec)

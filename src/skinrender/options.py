@@ -34,6 +34,7 @@ BACKENDS: tuple[Backend, ...] = get_args(Backend)
 RootMotion = Literal["keep", "in-place"]
 ROOT_MOTIONS: tuple[RootMotion, ...] = get_args(RootMotion)
 RETARGET_MODES = ("auto", "names")  # or the path of a .toml role map
+SOURCE_UPS = ("+x", "-x", "+y", "-y", "+z", "-z")
 MSAA_LEVELS = (0, 2, 4, 8)
 MAX_SIDE = 16_384  # pixels per side; a driver may allow less (checked when the context exists)
 MAX_FPS = 1_000
@@ -381,6 +382,15 @@ OPTIONS: tuple[Option, ...] = (
         '([roles] leftUpperArm = "...")',
         retarget,
         metavar="auto|names|MAP.toml",
+    ),
+    Option(
+        "source_up",
+        "source_up",
+        "input",
+        "retargeting: the axis that is up in the clip's rig, its rest pose and its motion (default: +y "
+        "for glTF; for BVH, the axis nearest the direction from the hips to the head)",
+        text,
+        choices=SOURCE_UPS,
     ),
     Option(
         "out",

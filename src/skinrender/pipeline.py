@@ -305,6 +305,7 @@ def prepare(job: RenderJob, asset: Asset | None = None, draw_list: drawlist.Draw
         root_motion=job.root_motion,
         root_joint=job.root_joint,
         retarget=job.retarget,
+        source_up=job.source_up,
         limits=job.limits,
     )
     if job.time.loops is not None and len(timeline.entries) > 1:

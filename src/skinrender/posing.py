@@ -27,6 +27,7 @@ def resolve_timeline(
     root_motion: RootMotion | None = None,
     root_joint: str | None = None,
     retarget: str | None = None,
+    source_up: str | None = None,
     limits: Limits | None = None,
 ) -> Timeline:
     """A timeline spec or file; None plays the first clip.
@@ -34,14 +35,15 @@ def resolve_timeline(
     ``root_motion`` None keeps what the timeline file says (else "keep"); "keep" or "in-place"
     overrides it. ``root_joint`` (a skin joint's name) overrides the file's ``root_joint`` and the
     rule (OptionError when no skin joint has that name). ``retarget`` (None: auto) says how clips
-    of other rigs play: auto, names or a role map file. ``limits`` bound loading clips from other
+    of other rigs play: auto, names or a role map file; ``source_up`` (``+y``, ``-z``, ...) is the
+    up axis of their rigs (None: +Y for glTF, found for BVH). ``limits`` bound loading clips from other
     files (the model's limits).
     """
     if not asset.clips and spec is None:
         return Timeline(entries=())
     try:
         timeline = timeline_from_option(
-            spec if spec is not None else "#0", asset, limits=limits, retarget=retarget or "auto"
+            spec if spec is not None else "#0", asset, limits=limits, retarget=retarget or "auto", source_up=source_up
         )
     except AnimationNotFoundError as exc:
         if asset.clips or exc.path != asset.path:

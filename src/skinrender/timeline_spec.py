@@ -22,7 +22,7 @@ tables, each with its own ``[[layer.clip]]`` tables, an optional ``root_motion``
 ``root_joint`` (the skin joint in-place holds). Entry keys: ``anim`` (required), ``start``
 (default 0, as in the shorthand), ``blend``, ``ease``, ``clock``, ``speed``, ``from``, ``to``,
 ``loop``, ``file`` (relative to the timeline file's folder), ``retarget`` (a map file relative to
-it too), and in additive layers ``reference``.
+it too), ``source_up`` (the clip's rig's up axis), and in additive layers ``reference``.
 Layer keys: ``name``, ``mode``, ``weight``, ``mask``, ``exclude``, ``clip``, ``retarget`` (its
 entries' default).
 
@@ -56,7 +56,7 @@ from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineEr
 from skinrender.inputs import open_regular
 from skinrender.limits import Limits
 from skinrender.loading import load_clip_source
-from skinrender.options import RETARGET_MODES, ROOT_MOTIONS, retarget
+from skinrender.options import RETARGET_MODES, ROOT_MOTIONS, SOURCE_UPS, retarget
 from skinrender.rolemap import check_map_joints, is_humanoid, read_role_map, require_roles, rig_roles
 
 if sys.version_info >= (3, 11):
@@ -70,7 +70,7 @@ __all__ = ["load_timeline_file", "parse_timeline", "resolve_clip", "split_file_p
 MAX_SECONDS = 1e9
 MIN_BLEND = 1e-6
 MIN_SPEED, MAX_SPEED = 1e-6, 1e6
-ENTRY_KEYS = ("anim", "start", "blend", "ease", "clock", "speed", "from", "to", "loop", "file", "retarget")
+ENTRY_KEYS = ("anim", "start", "blend", "ease", "clock", "speed", "from", "to", "loop", "file", "retarget", "source_up")
 LAYER_ENTRY_KEYS = ENTRY_KEYS + ("reference",)
 LAYER_KEYS = ("name", "mode", "weight", "mask", "exclude", "clip", "retarget")
 TOP_KEYS = ("clip", "layer", "root_motion", "root_joint")
@@ -82,7 +82,7 @@ GRAMMAR = (
     "  NAME is a clip name or #INDEX, START (default 0) must not decrease, BLEND >= 0 (default 0: a cut).\n"
     "  Files (.toml/.json): [[clip]] tables with keys anim, start (default 0), blend, ease (linear|smoothstep),\n"
     "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file,\n"
-    "  retarget (auto|names|MAP.toml);\n"
+    "  retarget (auto|names|MAP.toml), source_up (+x|-x|+y|-y|+z|-z);\n"
     "  [[layer]] tables with name, mode (override|additive), weight (0..1), mask, exclude (joint names)\n"
     "  and [[layer.clip]] entries (plus reference, additive only); root_motion = keep|in-place;\n"
     "  root_joint = a skin joint's name (what in-place holds; default: the hips)."
@@ -136,13 +136,16 @@ class _Resolver:
     retargeted. ``retarget`` is the default for entries that give none (a map path relative to
     the current folder)."""
 
-    def __init__(self, asset: Asset, limits: Limits | None, retarget: str = "auto") -> None:
+    def __init__(
+        self, asset: Asset, limits: Limits | None, retarget: str = "auto", source_up: str | None = None
+    ) -> None:
         self.asset = asset
         self.limits = limits
         self.retarget = retarget
+        self.source_up = source_up
         self.table: list[Clip] = list(asset.clips)
         self.loaded: dict[str, Asset] = {}
-        self.remapped: dict[tuple[str, int, str], int] = {}
+        self.remapped: dict[tuple[str, int, str, str | None], int] = {}
         self.maps: dict[str, dict[str, str]] = {}
         self.warnings: list[str] = []
 
@@ -154,9 +157,10 @@ class _Resolver:
             found.setdefault(name, i)
         return found
 
-    def clip(self, anim: str, file: str | None, folder: str, mode: str | None = None) -> int:
+    def clip(self, anim: str, file: str | None, folder: str, mode: str | None = None, up: str | None = None) -> int:
         """The table index of clip ``anim`` (of ``file``, else of the model); ``mode`` is the
-        entry's ``retarget`` (a map path relative to ``folder``), None for the default."""
+        entry's ``retarget`` (a map path relative to ``folder``) and ``up`` its ``source_up``,
+        None for the defaults."""
         if file is None:
             return resolve_clip(self.asset.clips, anim, self.asset.path).index
         path = os.path.normpath(os.path.join(folder, file))
@@ -168,16 +172,18 @@ class _Resolver:
             mode = self.retarget
         elif mode not in RETARGET_MODES:
             mode = os.path.normpath(os.path.join(folder, mode))
-        key = (path, clip.index, mode)
+        up = self.source_up if up is None else up
+        key = (path, clip.index, mode, up)
         if key not in self.remapped:
             self.remapped[key] = len(self.table)
-            self.table.append(self._made(clip, other, path, file, mode))
+            self.table.append(self._made(clip, other, path, file, mode, up))
         return self.remapped[key]
 
-    def _made(self, clip: Clip, other: Asset, path: str, file: str, mode: str) -> Clip:
+    def _made(self, clip: Clip, other: Asset, path: str, file: str, mode: str, up: str | None) -> Clip:
         """``clip`` of another file for this model: matched by name (``names``; ``auto`` for a
         glTF clip of the same rig, or where either rig is not humanoid) or retargeted by humanoid
-        roles (``auto`` retargets a BVH clip between humanoids always)."""
+        roles (``auto`` retargets a BVH clip between humanoids always); ``up`` is the source's up
+        axis (None: +Y for glTF, found for BVH)."""
         bvh = is_bvh(path)
         if mode == "names" or (mode == "auto" and not bvh and same_rig(other.nodes, self.asset.nodes)):
             return self._remap(clip, other, path, file)
@@ -197,14 +203,12 @@ class _Resolver:
         try:
             # glTF is +Y up; a BVH file's rest and motion are each stood on +Y (DESIGN 4c, Up).
             hips, head = source["hips"], source["head"]
-            up = (
-                {
-                    "up_rest": up_rotation(rest_direction(other.nodes, hips, head)),
-                    "up_motion": up_rotation(motion_direction(other, clip, hips, head)),
-                }
-                if bvh
-                else {}
-            )
+            up_rest = up_motion = None
+            if up is not None:
+                up_rest = up_motion = up_rotation(np.eye(3)["xyz".index(up[1])] * (1.0 if up[0] == "+" else -1.0))
+            elif bvh:
+                up_rest = up_rotation(rest_direction(other.nodes, hips, head))
+                up_motion = up_rotation(motion_direction(other, clip, hips, head))
             return retarget_clip(
                 clip,
                 other.nodes,
@@ -213,7 +217,8 @@ class _Resolver:
                 target,
                 index=len(self.table),
                 name=f"{file}:{clip.name}",
-                **up,
+                up_rest=up_rest,
+                up_motion=up_motion,
             )
         except ValueError as exc:
             raise TimelineError(f"{path}: cannot retarget {what} onto {self.asset.path}: {exc}") from None
@@ -350,17 +355,24 @@ def _check_entries(
 
 
 def parse_timeline(
-    spec: str, asset: Asset, *, limits: Limits | None = None, folder: str = ".", retarget: str = "auto"
+    spec: str,
+    asset: Asset,
+    *,
+    limits: Limits | None = None,
+    folder: str = ".",
+    retarget: str = "auto",
+    source_up: str | None = None,
 ) -> Timeline:
     """Parse the shorthand ``"hip-hop@0, rumba@3+0.5, flair@6+1"`` (a single NAME is ``NAME@0``).
 
     ``folder`` is where relative ``FILE.glb:`` prefixes are found; ``limits`` bound loading them;
-    ``retarget`` says how their clips play (auto, names or a role map file).
+    ``retarget`` says how their clips play (auto, names or a role map file), ``source_up`` the up
+    axis of their rigs (None: +Y for glTF, found for BVH).
     """
     if not spec.strip():
         raise TimelineError(f"empty timeline\n{GRAMMAR}")
     names = {c.name for c in asset.clips}
-    resolver = _Resolver(asset, limits, retarget)
+    resolver = _Resolver(asset, limits, retarget, source_up)
     labelled, defaulted = [], []
     for raw in spec.split(","):
         text = raw.strip()
@@ -475,8 +487,11 @@ def _entries(
                 given = retarget(given)
             except ValueError as exc:
                 raise _fail(label, f"retarget: {exc}, got {given!r}") from None
+        up = table.get("source_up")
+        if up is not None and up not in SOURCE_UPS:
+            raise _fail(label, f"source_up must be one of {', '.join(SOURCE_UPS)}, got {up!r}")
         entry = TimelineEntry(
-            clip=resolver.clip(anim, file, folder, given),
+            clip=resolver.clip(anim, file, folder, given, up),
             start=_number(label, table, "start", 0.0),
             blend=_number(label, table, "blend", 0.0),
             ease=table.get("ease", "linear"),
@@ -521,15 +536,17 @@ def _layer(table: dict, where: str, resolver: _Resolver, folder: str) -> Layer:
     return Layer(entries, inside.astype(np.float64), mode, float(weight), str(name))
 
 
-def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto") -> Timeline:
+def load_timeline_file(
+    path: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto", source_up: str | None = None
+) -> Timeline:
     """Read a ``.toml`` or ``.json`` timeline (see the module docstring) for ``asset``.
 
     Relative ``file`` keys are relative to the timeline file's folder; ``limits`` bound loading them;
-    ``retarget`` is the default of entries that give no ``retarget`` (a map path as given).
+    ``retarget`` and ``source_up`` are the defaults of entries that give none (a map path as given).
     """
     data = _read(path)
     folder = os.path.dirname(path) or "."
-    resolver = _Resolver(asset, limits, retarget)
+    resolver = _Resolver(asset, limits, retarget, source_up)
     entries = _entries(_tables(data["clip"], f"{path}: 'clip'"), f"{path}: clip", ENTRY_KEYS, resolver, folder)
     layers = data.get("layer", [])
     if "layer" in data:
@@ -548,14 +565,16 @@ def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None,
     return Timeline(entries, stack, tuple(resolver.table), root_motion, tuple(resolver.warnings), held)
 
 
-def timeline_from_option(value: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto") -> Timeline:
+def timeline_from_option(
+    value: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto", source_up: str | None = None
+) -> Timeline:
     """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, a ``.bvh`` file's motion
     (the whole value is the path), else the shorthand; ``retarget`` is ``--retarget`` (auto, names
-    or a role map path)."""
+    or a role map path) and ``source_up`` ``--source-up``."""
     if Path(value).suffix.lower() in (".toml", ".json"):
-        return load_timeline_file(value, asset, limits=limits, retarget=retarget)
+        return load_timeline_file(value, asset, limits=limits, retarget=retarget, source_up=source_up)
     if is_bvh(value) and not any(c.name == value for c in asset.clips):
-        resolver = _Resolver(asset, limits, retarget)
+        resolver = _Resolver(asset, limits, retarget, source_up)
         entry = TimelineEntry(clip=resolver.clip("0", value, "."), start=0.0, blend=0.0)
         return Timeline((entry,), clips=tuple(resolver.table), warnings=tuple(resolver.warnings))
-    return parse_timeline(value, asset, limits=limits, retarget=retarget)
+    return parse_timeline(value, asset, limits=limits, retarget=retarget, source_up=source_up)

@@ -28,6 +28,7 @@ SAMPLES = {
     "root_motion": ("in-place", "in-place"),
     "root_joint": ("Body", "Body"),
     "retarget": ("names", "names"),
+    "source_up": ("+z", "+z"),
     "out": ("video.mp4", "video.mp4"),
     "first_number": ("1001", 1001),
     "overwrite": (None, True),

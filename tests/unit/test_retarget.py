@@ -377,3 +377,27 @@ def test_a_z_up_bvh_clip_in_centimetres_is_stood_on_y_and_retargeted(rigs, tmp_p
     # names plays the channels as they are (and finds the CMU names), no retargeting
     named = resolve_timeline(target, str(path), retarget="names")
     assert len(named.clips[named.entries[0].clip].channels) == len(source.clips[0].channels)
+
+
+def test_source_up_overrides_the_up_found_and_is_checked(rigs, tmp_path):
+    path = tmp_path / "zup.bvh"
+    path.write_text(humanoid_bvh(CMU, np.arange(6) * 0.2))
+    target = load_asset(str(rigs["a_pose"]))
+
+    def clip_of(timeline):
+        return timeline.clips[timeline.entries[0].clip]
+
+    found = clip_of(resolve_timeline(target, str(path)))
+    given = clip_of(resolve_timeline(target, str(path), source_up="+z"))  # what the file is: the same clip
+    for a, b in zip(found.channels, given.channels):
+        np.testing.assert_allclose(a.values, b.values, atol=1e-12)
+    with pytest.raises(TimelineError, match="hips do not rest above its feet"):  # -z stands it on its head
+        resolve_timeline(target, str(path), source_up="-z")
+    # The entry key, per entry; a bad axis is an error naming it.
+    timeline_file = tmp_path / "up.toml"
+    timeline_file.write_text(f'[[clip]]\nfile = "{path}"\nsource_up = "+z"\n')
+    entry = clip_of(resolve_timeline(target, str(timeline_file)))
+    np.testing.assert_allclose(entry.channels[3].values, found.channels[3].values, atol=1e-12)
+    timeline_file.write_text(f'[[clip]]\nfile = "{path}"\nsource_up = "up"\n')
+    with pytest.raises(TimelineError, match=r"source_up must be one of \+x, -x, \+y, -y, \+z, -z, got 'up'"):
+        resolve_timeline(target, str(timeline_file))

@@ -311,6 +311,7 @@ def _planned(label: str, asset, render: RenderJob, shown: str | None, templated:
             root_motion=render.root_motion,
             root_joint=render.root_joint,
             retarget=render.retarget,
+            source_up=render.source_up,
             limits=render.limits,
         )
         length = sequence_length(render.time, render.camera, timeline_length(asset, timeline))

@@ -48,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
         root_motion=job.root_motion,
         root_joint=job.root_joint,
         retarget=job.retarget,
+        source_up=job.source_up,
         limits=job.limits,
     )
     arrays, meta = compute_pose(

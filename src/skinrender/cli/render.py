@@ -99,6 +99,7 @@ def dry_run(job: RenderJob, report: str | None) -> int:
         root_motion=job.root_motion,
         root_joint=job.root_joint,
         retarget=job.retarget,
+        source_up=job.source_up,
         limits=job.limits,
     )
     length = sequence_length(job.time, job.camera, timeline_length(asset, timeline))
