@@ -7,7 +7,8 @@ channels; a BVH clip's frames), LINEAR, one rotation channel per mapped joint an
 channel for the hips; joints without a role are not animated, so they keep their rest TRS.
 
 At those K key times, all at once (loops run over hierarchy levels and roles' set-up, never over
-keys): the source is sampled and posed (world matrices), and for each role r with source joint s
+keys): the source is sampled and posed (as quaternions and positions level by level where its
+scales are uniform, else from world matrices), and for each role r with source joint s
 and target joint g, with W world rotations (the world matrix's rotation, orthonormalised) and 0
 the rest pose::
 
@@ -22,7 +23,10 @@ level (unmapped joints between roles ride rigidly with their parent). The hips' 
 ``ground_g + k * (y_s(t) - ground_s)`` high and ``xz_g0 + k * Y (xz_s(t) - xz_s(t_first))``
 across, with ``k`` the ratio of the hips' rest heights above the lowest foot or toe joint
 (target / source): units need no setting. A source whose up is not +Y (BVH) gives the rotations
-``up_rest`` and ``up_motion`` that turn it onto +Y.
+``up_rest`` and ``up_motion`` that turn it onto +Y. Unmapped source joints contribute nothing: a
+bone whose joints have an animated joint without a role between them (CMU's ``Neck1``) follows
+its upper joint only. Which clips are retargeted, and the roles of each rig, are decided by
+``skinrender.timeline_spec`` and ``skinrender.rolemap``; the roles by ``skinrender.anim.roles``.
 """
 
 from __future__ import annotations
