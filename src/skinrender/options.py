@@ -33,6 +33,8 @@ Backend = Literal["auto", "egl", "osmesa"]
 BACKENDS: tuple[Backend, ...] = get_args(Backend)
 RootMotion = Literal["keep", "in-place"]
 ROOT_MOTIONS: tuple[RootMotion, ...] = get_args(RootMotion)
+RETARGET_MODES = ("auto", "names")  # or the path of a .toml role map
+SOURCE_UPS = ("+x", "-x", "+y", "-y", "+z", "-z")
 MSAA_LEVELS = (0, 2, 4, 8)
 MAX_SIDE = 16_384  # pixels per side; a driver may allow less (checked when the context exists)
 MAX_FPS = 1_000
@@ -312,6 +314,13 @@ def light_sources(value: Any) -> tuple[str, ...]:
     return tuple(name for name in LIGHT_SOURCES if name in chosen)
 
 
+def retarget(value: Any) -> str:
+    """``auto``, ``names`` or the path of a ``.toml`` role map (DESIGN 4c)."""
+    if not isinstance(value, str) or not (value in RETARGET_MODES or value.lower().endswith(".toml")):
+        raise ValueError("expected auto, names or a .toml role map file")
+    return value
+
+
 def text(value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise ValueError("expected a non-empty string")
@@ -385,6 +394,25 @@ OPTIONS: tuple[Option, ...] = (
         "root_joint, else the hips: the deepest joint above nearly all of the skin; `skinrender info` names it)",
         text,
         metavar="NAME",
+    ),
+    Option(
+        "retarget",
+        "retarget",
+        "input",
+        "clips from other rigs: auto retargets a BVH clip and a glTF clip whose rig rests otherwise "
+        "(matched by humanoid roles), names matches joints by name, MAP.toml gives the roles by hand "
+        '([roles] leftUpperArm = "...")',
+        retarget,
+        metavar="auto|names|MAP.toml",
+    ),
+    Option(
+        "source_up",
+        "source_up",
+        "input",
+        "retargeting: the axis that is up in the clip's rig, its rest pose and its motion (default: +y "
+        "for glTF; for BVH, the axis nearest the direction from the hips to the head)",
+        text,
+        choices=SOURCE_UPS,
     ),
     Option(
         "out",

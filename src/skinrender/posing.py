@@ -12,7 +12,7 @@ from skinrender.anim.rootmotion import body_joint, figure_root, pin_root, skin_j
 from skinrender.anim.sample import rest_pose
 from skinrender.anim.timeline import ClipStates, Timeline, evaluate_timeline
 from skinrender.asset import Asset
-from skinrender.errors import OptionError
+from skinrender.errors import AnimationNotFoundError, OptionError
 from skinrender.limits import Limits
 from skinrender.options import RootMotion
 from skinrender.timeline_spec import timeline_from_option
@@ -26,23 +26,33 @@ def resolve_timeline(
     *,
     root_motion: RootMotion | None = None,
     root_joint: str | None = None,
+    retarget: str | None = None,
+    source_up: str | None = None,
     limits: Limits | None = None,
 ) -> Timeline:
     """A timeline spec or file; None plays the first clip.
 
     ``root_motion`` None keeps what the timeline file says (else "keep"); "keep" or "in-place"
     overrides it. ``root_joint`` (a skin joint's name) overrides the file's ``root_joint`` and the
-    rule (OptionError when no skin joint has that name). ``limits`` bound loading clips from other
+    rule (OptionError when no skin joint has that name). ``retarget`` (None: auto) says how clips
+    of other rigs play: auto, names or a role map file; ``source_up`` (``+y``, ``-z``, ...) is the
+    up axis of their rigs (None: +Y for glTF, found for BVH). ``limits`` bound loading clips from other
     files (the model's limits).
     """
-    if not asset.clips:
-        if spec is not None:
-            raise OptionError(
-                f"{asset.path}: has no animations, so {{anim}} and {{timeline}} cannot be used",
-                names=("anim", "timeline"),
-            )
+    if not asset.clips and spec is None:
         return Timeline(entries=())
-    timeline = timeline_from_option(spec if spec is not None else "#0", asset, limits=limits)
+    try:
+        timeline = timeline_from_option(
+            spec if spec is not None else "#0", asset, limits=limits, retarget=retarget or "auto", source_up=source_up
+        )
+    except AnimationNotFoundError as exc:
+        if asset.clips or exc.path != asset.path:
+            raise
+        # A model without clips of its own plays clips of other files only.
+        raise OptionError(
+            f"{asset.path}: has no animations, so {{anim}} and {{timeline}} can only name clips of other files",
+            names=("anim", "timeline"),
+        ) from None
     if root_motion is not None:
         timeline = replace(timeline, root_motion=root_motion)
     if root_joint is not None:

@@ -12,12 +12,19 @@ relative path there is relative to the current folder. A BVH file holds one clip
 ``walk.bvh:0`` (and in files, ``file = "walk.bvh"`` without ``anim``) name it. A whole ``--anim``
 value ending in ``.bvh`` is that file alone, whatever characters its path holds.
 
+A clip of another rig is retargeted (DESIGN 4c; ``skinrender.anim.retarget``) rather than matched
+by name: ``retarget`` (``--retarget``, or the entry key) is ``auto`` (retarget a BVH clip, and a
+glTF clip when the two rigs' shared joints rest in other orientations or they share none),
+``names`` or a ``.toml`` role map.
+
 A file (``.toml`` or ``.json``) has ``[[clip]]`` tables (the base layer), optional ``[[layer]]``
 tables, each with its own ``[[layer.clip]]`` tables, an optional ``root_motion`` and an optional
 ``root_joint`` (the skin joint in-place holds). Entry keys: ``anim`` (required), ``start``
 (default 0, as in the shorthand), ``blend``, ``ease``, ``clock``, ``speed``, ``from``, ``to``,
-``loop``, ``file`` (relative to the timeline file's folder), and in additive layers ``reference``.
-Layer keys: ``name``, ``mode``, ``weight``, ``mask``, ``exclude``, ``clip``.
+``loop``, ``file`` (relative to the timeline file's folder), ``retarget`` (a map file relative to
+it too), ``source_up`` (the clip's rig's up axis), and in additive layers ``reference``.
+Layer keys: ``name``, ``mode``, ``weight``, ``mask``, ``exclude``, ``clip``, ``retarget`` (its
+entries' default).
 
 This module reads files and names; the evaluation is ``skinrender.anim`` (pure numpy).
 """
@@ -39,15 +46,18 @@ import numpy as np
 from skinrender.anim.entries import CLOCKS, EASES, LOOPS, TimelineEntry
 from skinrender.anim.hierarchy import subtree_mask
 from skinrender.anim.layers import MODES, Layer
+from skinrender.anim.retarget import REST_TOLERANCE_DEGREES, retarget_clip, same_rig
 from skinrender.anim.rootmotion import skin_joint_named
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset, Channel, Clip
 from skinrender.bvh import is_bvh
+from skinrender.bvh.up import motion_direction, rest_direction, up_rotation
 from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineError
 from skinrender.inputs import open_regular
 from skinrender.limits import Limits
 from skinrender.loading import load_clip_source
-from skinrender.options import ROOT_MOTIONS
+from skinrender.options import RETARGET_MODES, ROOT_MOTIONS, SOURCE_UPS, retarget
+from skinrender.rolemap import check_map_joints, is_humanoid, read_role_map, require_roles, rig_roles
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -60,19 +70,19 @@ __all__ = ["load_timeline_file", "parse_timeline", "resolve_clip", "split_file_p
 MAX_SECONDS = 1e9
 MIN_BLEND = 1e-6
 MIN_SPEED, MAX_SPEED = 1e-6, 1e6
-ENTRY_KEYS = ("anim", "start", "blend", "ease", "clock", "speed", "from", "to", "loop", "file")
+ENTRY_KEYS = ("anim", "start", "blend", "ease", "clock", "speed", "from", "to", "loop", "file", "retarget", "source_up")
 LAYER_ENTRY_KEYS = ENTRY_KEYS + ("reference",)
-LAYER_KEYS = ("name", "mode", "weight", "mask", "exclude", "clip")
+LAYER_KEYS = ("name", "mode", "weight", "mask", "exclude", "clip", "retarget")
 TOP_KEYS = ("clip", "layer", "root_motion", "root_joint")
 MAX_NESTING = 8  # containers deep; a real timeline file needs 5 (root, layer list, layer, clip list, clip)
 MAX_FILE_BYTES = 4 * 1024**2
-REST_TOLERANCE_DEGREES = 10.0  # rest rotations of name-matched joints further apart than this draw a warning
 GRAMMAR = (
     'Timeline grammar: [FILE.glb:]NAME[@START[+BLEND]], ... in seconds, e.g. "hip-hop@0, rumba@3+0.5, flair@6+1";\n'
     "  FILE.bvh[:0] plays a BVH file's motion.\n"
     "  NAME is a clip name or #INDEX, START (default 0) must not decrease, BLEND >= 0 (default 0: a cut).\n"
     "  Files (.toml/.json): [[clip]] tables with keys anim, start (default 0), blend, ease (linear|smoothstep),\n"
-    "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file;\n"
+    "  clock (global|restart), speed (1e-6 to 1e6), from, to (clip seconds), loop (repeat|once|pingpong), file,\n"
+    "  retarget (auto|names|MAP.toml), source_up (+x|-x|+y|-y|+z|-z);\n"
     "  [[layer]] tables with name, mode (override|additive), weight (0..1), mask, exclude (joint names)\n"
     "  and [[layer.clip]] entries (plus reference, additive only); root_motion = keep|in-place;\n"
     "  root_joint = a skin joint's name (what in-place holds; default: the hips)."
@@ -122,14 +132,21 @@ def split_file_prefix(name: str, clips: Sequence[Clip]) -> tuple[str | None, str
 
 
 class _Resolver:
-    """Builds the clip table: the model's clips, then other files' clips remapped by node name."""
+    """Builds the clip table: the model's clips, then other files' clips remapped by node name or
+    retargeted. ``retarget`` is the default for entries that give none (a map path relative to
+    the current folder)."""
 
-    def __init__(self, asset: Asset, limits: Limits | None) -> None:
+    def __init__(
+        self, asset: Asset, limits: Limits | None, retarget: str = "auto", source_up: str | None = None
+    ) -> None:
         self.asset = asset
         self.limits = limits
+        self.retarget = retarget
+        self.source_up = source_up
         self.table: list[Clip] = list(asset.clips)
         self.loaded: dict[str, Asset] = {}
-        self.remapped: dict[tuple[str, int], int] = {}
+        self.remapped: dict[tuple[str, int, str, str | None], int] = {}
+        self.maps: dict[str, dict[str, str]] = {}
         self.warnings: list[str] = []
 
     @cached_property
@@ -140,7 +157,10 @@ class _Resolver:
             found.setdefault(name, i)
         return found
 
-    def clip(self, anim: str, file: str | None, folder: str) -> int:
+    def clip(self, anim: str, file: str | None, folder: str, mode: str | None = None, up: str | None = None) -> int:
+        """The table index of clip ``anim`` (of ``file``, else of the model); ``mode`` is the
+        entry's ``retarget`` (a map path relative to ``folder``) and ``up`` its ``source_up``,
+        None for the defaults."""
         if file is None:
             return resolve_clip(self.asset.clips, anim, self.asset.path).index
         path = os.path.normpath(os.path.join(folder, file))
@@ -148,11 +168,60 @@ class _Resolver:
             self.loaded[path] = load_clip_source(path, limits=self.limits)
         other = self.loaded[path]
         clip = _bvh_clip(other, anim, path) if is_bvh(path) else resolve_clip(other.clips, anim, path)
-        key = (path, clip.index)
+        if mode is None:
+            mode = self.retarget
+        elif mode not in RETARGET_MODES:
+            mode = os.path.normpath(os.path.join(folder, mode))
+        up = self.source_up if up is None else up
+        key = (path, clip.index, mode, up)
         if key not in self.remapped:
             self.remapped[key] = len(self.table)
-            self.table.append(self._remap(clip, other, path, file))
+            self.table.append(self._made(clip, other, path, file, mode, up))
         return self.remapped[key]
+
+    def _made(self, clip: Clip, other: Asset, path: str, file: str, mode: str, up: str | None) -> Clip:
+        """``clip`` of another file for this model: matched by name (``names``; ``auto`` for a
+        glTF clip of the same rig, or where either rig is not humanoid) or retargeted by humanoid
+        roles (``auto`` retargets a BVH clip between humanoids always); ``up`` is the source's up
+        axis (None: +Y for glTF, found for BVH)."""
+        bvh = is_bvh(path)
+        if mode == "names" or (mode == "auto" and not bvh and same_rig(other.nodes, self.asset.nodes)):
+            return self._remap(clip, other, path, file)
+        given: dict[str, str] = {}
+        if mode != "auto":
+            if mode not in self.maps:
+                self.maps[mode] = read_role_map(mode, self.limits if self.limits is not None else Limits())
+                check_map_joints(mode, self.maps[mode], ((path, other.nodes), (self.asset.path, self.asset.nodes)))
+            given = self.maps[mode]
+        source = rig_roles(other.nodes, other.skins, given)
+        target = rig_roles(self.asset.nodes, self.asset.skins, given)
+        if mode == "auto" and not (is_humanoid(source) and is_humanoid(target)):
+            return self._remap(clip, other, path, file)
+        what = f"animation {clip.name!r} of {path}"
+        require_roles(source, path, what)
+        require_roles(target, self.asset.path, what)
+        try:
+            # glTF is +Y up; a BVH file's rest and motion are each stood on +Y (DESIGN 4c, Up).
+            hips, head = source["hips"], source["head"]
+            up_rest = up_motion = None
+            if up is not None:
+                up_rest = up_motion = up_rotation(np.eye(3)["xyz".index(up[1])] * (1.0 if up[0] == "+" else -1.0))
+            elif bvh:
+                up_rest = up_rotation(rest_direction(other.nodes, hips, head))
+                up_motion = up_rotation(motion_direction(other, clip, hips, head))
+            return retarget_clip(
+                clip,
+                other.nodes,
+                self.asset.nodes,
+                source,
+                target,
+                index=len(self.table),
+                name=f"{file}:{clip.name}",
+                up_rest=up_rest,
+                up_motion=up_motion,
+            )
+        except ValueError as exc:
+            raise TimelineError(f"{path}: cannot retarget {what} onto {self.asset.path}: {exc}") from None
 
     def _remap(self, clip: Clip, other: Asset, path: str, file: str) -> Clip:
         """The one place a clip of another file (glTF or BVH) is applied to this model: today by
@@ -202,7 +271,7 @@ class _Resolver:
                 f"{path}: animation {clip.name!r}: {len(names)} joint(s) rest in another "
                 f"orientation than in {self.asset.path} ({', '.join(names[:5])}"
                 f"{' ...' if len(names) > 5 else ''}); the clip is applied as it is, not "
-                "retargeted, so it will not look as it does on its own rig"
+                "retargeted, so it will not look as it does on its own rig (--retarget auto retargets humanoid rigs)"
             )
 
     def nodes_named(self, name: object, where: str) -> list[int]:
@@ -285,15 +354,25 @@ def _check_entries(
     return tuple(entry for _, entry in labelled)
 
 
-def parse_timeline(spec: str, asset: Asset, *, limits: Limits | None = None, folder: str = ".") -> Timeline:
+def parse_timeline(
+    spec: str,
+    asset: Asset,
+    *,
+    limits: Limits | None = None,
+    folder: str = ".",
+    retarget: str = "auto",
+    source_up: str | None = None,
+) -> Timeline:
     """Parse the shorthand ``"hip-hop@0, rumba@3+0.5, flair@6+1"`` (a single NAME is ``NAME@0``).
 
-    ``folder`` is where relative ``FILE.glb:`` prefixes are found; ``limits`` bound loading them.
+    ``folder`` is where relative ``FILE.glb:`` prefixes are found; ``limits`` bound loading them;
+    ``retarget`` says how their clips play (auto, names or a role map file), ``source_up`` the up
+    axis of their rigs (None: +Y for glTF, found for BVH).
     """
     if not spec.strip():
         raise TimelineError(f"empty timeline\n{GRAMMAR}")
     names = {c.name for c in asset.clips}
-    resolver = _Resolver(asset, limits)
+    resolver = _Resolver(asset, limits, retarget, source_up)
     labelled, defaulted = [], []
     for raw in spec.split(","):
         text = raw.strip()
@@ -387,8 +466,9 @@ def _tables(value: object, where: str) -> list[dict]:
 
 
 def _entries(
-    tables: list[dict], where: str, keys: Sequence[str], resolver: _Resolver, folder: str
+    tables: list[dict], where: str, keys: Sequence[str], resolver: _Resolver, folder: str, mode: object = None
 ) -> tuple[TimelineEntry, ...]:
+    """The entries of ``tables``; ``mode`` is their layer's ``retarget`` (None: the default)."""
     labelled = []
     for i, table in enumerate(tables):
         label = f"{where}[{i}] {json.dumps(table, default=str)}"
@@ -401,8 +481,17 @@ def _entries(
             raise _fail(label, f"'anim' must be a clip name or '#INDEX' string, got {anim!r}")
         if file is not None and not isinstance(file, str):
             raise _fail(label, f"'file' must be a path string, got {file!r}")
+        given = table.get("retarget", mode)
+        if given is not None:
+            try:
+                given = retarget(given)
+            except ValueError as exc:
+                raise _fail(label, f"retarget: {exc}, got {given!r}") from None
+        up = table.get("source_up")
+        if up is not None and up not in SOURCE_UPS:
+            raise _fail(label, f"source_up must be one of {', '.join(SOURCE_UPS)}, got {up!r}")
         entry = TimelineEntry(
-            clip=resolver.clip(anim, file, folder),
+            clip=resolver.clip(anim, file, folder, given, up),
             start=_number(label, table, "start", 0.0),
             blend=_number(label, table, "blend", 0.0),
             ease=table.get("ease", "linear"),
@@ -443,18 +532,21 @@ def _layer(table: dict, where: str, resolver: _Resolver, folder: str) -> Layer:
     inside &= ~resolver.subtrees(exclude_names, f"{where}.exclude")
     tables = _tables(table.get("clip"), f"{where}.clip")
     keys = LAYER_ENTRY_KEYS if mode == "additive" else ENTRY_KEYS
-    entries = _entries(tables, f"{where}.clip", keys, resolver, folder)
+    entries = _entries(tables, f"{where}.clip", keys, resolver, folder, table.get("retarget"))
     return Layer(entries, inside.astype(np.float64), mode, float(weight), str(name))
 
 
-def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None) -> Timeline:
+def load_timeline_file(
+    path: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto", source_up: str | None = None
+) -> Timeline:
     """Read a ``.toml`` or ``.json`` timeline (see the module docstring) for ``asset``.
 
-    Relative ``file`` keys are relative to the timeline file's folder; ``limits`` bound loading them.
+    Relative ``file`` keys are relative to the timeline file's folder; ``limits`` bound loading them;
+    ``retarget`` and ``source_up`` are the defaults of entries that give none (a map path as given).
     """
     data = _read(path)
     folder = os.path.dirname(path) or "."
-    resolver = _Resolver(asset, limits)
+    resolver = _Resolver(asset, limits, retarget, source_up)
     entries = _entries(_tables(data["clip"], f"{path}: 'clip'"), f"{path}: clip", ENTRY_KEYS, resolver, folder)
     layers = data.get("layer", [])
     if "layer" in data:
@@ -473,13 +565,16 @@ def load_timeline_file(path: str, asset: Asset, *, limits: Limits | None = None)
     return Timeline(entries, stack, tuple(resolver.table), root_motion, tuple(resolver.warnings), held)
 
 
-def timeline_from_option(value: str, asset: Asset, *, limits: Limits | None = None) -> Timeline:
+def timeline_from_option(
+    value: str, asset: Asset, *, limits: Limits | None = None, retarget: str = "auto", source_up: str | None = None
+) -> Timeline:
     """``--anim``/``--timeline`` value: a ``.toml``/``.json`` file path, a ``.bvh`` file's motion
-    (the whole value is the path), else the shorthand."""
+    (the whole value is the path), else the shorthand; ``retarget`` is ``--retarget`` (auto, names
+    or a role map path) and ``source_up`` ``--source-up``."""
     if Path(value).suffix.lower() in (".toml", ".json"):
-        return load_timeline_file(value, asset, limits=limits)
+        return load_timeline_file(value, asset, limits=limits, retarget=retarget, source_up=source_up)
     if is_bvh(value) and not any(c.name == value for c in asset.clips):
-        resolver = _Resolver(asset, limits)
+        resolver = _Resolver(asset, limits, retarget, source_up)
         entry = TimelineEntry(clip=resolver.clip("0", value, "."), start=0.0, blend=0.0)
         return Timeline((entry,), clips=tuple(resolver.table), warnings=tuple(resolver.warnings))
-    return parse_timeline(value, asset, limits=limits)
+    return parse_timeline(value, asset, limits=limits, retarget=retarget, source_up=source_up)
