@@ -42,23 +42,31 @@ def turntable_turns(spec: CameraSpec, indices: np.ndarray, total: int, step: flo
     return (1.0 if spec.turns is None else spec.turns) * indices / total
 
 
-def facing_frame(spec: CameraSpec, indices: Sequence[int], total: int, step: float) -> int:
+def turntable_front(spec: CameraSpec, indices: Sequence[int], total: int, step: float) -> int | None:
     """The frame of ``indices`` whose camera looks most nearly at the model's front (the first of
-    equals): a turntable's view that faces the viewer, for thumbnails.
+    equals), for a turntable of the auto camera; None for a camera that does not orbit, one at an
+    explicit position (placed by the user, with no front), and no frames.
 
     Azimuth 0 is the front, whatever ``--front`` makes it (:func:`_orbit_directions`), so the
     auto camera's frames are ranked by their azimuth alone: ``orbit_angles`` plus the turns made
-    (a turntable starts at its --view, by default 30 degrees round, not at the front). A camera
-    that does not orbit, or one at an explicit position (placed by the user, with no front),
-    gives the first frame.
+    (a turntable starts at its --view, by default 30 degrees round, not at the front).
     """
     frames = np.asarray(indices, dtype=np.int64)
     if spec.position is not None or not spec.orbiting or len(frames) == 0:
-        return int(frames[0]) if len(frames) else 0
+        return None
     azimuth, _ = orbit_angles(spec)
     degrees = azimuth + 360.0 * turntable_turns(spec, frames, total, step)
     away = np.round(np.abs((degrees + 180.0) % 360.0 - 180.0), 9)  # rounded: mirror-image frames tie exactly
     return int(frames[np.argmin(away)])
+
+
+def facing_frame(spec: CameraSpec, indices: Sequence[int], total: int, step: float) -> int:
+    """The frame of ``indices`` that faces the viewer, for thumbnails: a turntable's
+    :func:`turntable_front`, the first frame for any other camera (0 for no frames)."""
+    front = turntable_front(spec, indices, total, step)
+    if front is not None:
+        return front
+    return int(indices[0]) if len(indices) else 0
 
 
 @dataclass(frozen=True)

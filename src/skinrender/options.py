@@ -665,8 +665,7 @@ OPTIONS: tuple[Option, ...] = (
         "output.thumbnail_time",
         "review",
         "the frame that stands for the output on a contact sheet and gallery (sheet, batch --gallery), "
-        "seconds into the render (default: the first frame; batch --gallery shows a turntable's "
-        "frame facing the model's front)",
+        "seconds into the render (default: a turntable's frame facing the model's front, else the first frame)",
         number(0, MAX_SECONDS),
         metavar="S",
     ),

@@ -21,7 +21,7 @@ from skinrender import __version__, drawlist
 from skinrender.anim.entries import entry_timing
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset
-from skinrender.camera import Camera, place_camera, turntable_turns
+from skinrender.camera import Camera, place_camera, turntable_front, turntable_turns
 from skinrender.colour import parse_colour
 from skinrender.errors import Interrupted, OptionError, SkinrenderError
 from skinrender.facing import front_vector
@@ -141,6 +141,7 @@ def run(
                     frames=span,
                     count=len(todo),
                     exr_header=lambda index: prepared.exr_header(index, number=target.number(index)),
+                    front=prepared.front(target),
                 )
             )
             if device is None:
@@ -259,6 +260,15 @@ class PreparedJob:
         """(F, 4, 4) float32 view matrices of frames ``indices`` of the sequence, as they are rendered."""
         turns = turntable_turns(self.camera.spec, np.asarray(indices), self.plan.total, self.plan.step)
         return self.camera.views(turns).astype(np.float32)
+
+    def front(self, target: Target) -> int | None:
+        """The frame the output at ``target`` records as facing the model's front (a turntable's,
+        :func:`~skinrender.camera.turntable_front`; None for other cameras): found among a video's
+        own frames, and over the whole sequence for image files, so that every chunk of a farm
+        render records the same one."""
+        plan = self.plan
+        frames = plan.indices if target.kind == "video" else range(plan.total)
+        return turntable_front(self.camera.spec, frames, plan.total, plan.step)
 
     def exr_header(self, index: int, number: int | None = None) -> dict:
         """The EXR header attributes of frame ``index``: its camera, time and provenance.

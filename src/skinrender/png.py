@@ -1,4 +1,4 @@
-"""PNG encoding with numpy + zlib (8-bit RGBA or RGB, tagged sRGB): every PNG skinrender writes.
+"""PNG encoding with numpy + zlib (8-bit RGBA or RGB, tagged sRGB, optional tEXt): every PNG skinrender writes.
 
 Why not Pillow: Pillow tries all five PNG filters per row (adaptive filtering), which costs more
 than the compression. Renders are smooth shading over flat backgrounds, where the "Up" filter
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -32,7 +33,9 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
-def encode_png(image: np.ndarray, *, alpha: bool = True, level: int = PNG_COMPRESS_LEVEL) -> bytes:
+def encode_png(
+    image: np.ndarray, *, alpha: bool = True, level: int = PNG_COMPRESS_LEVEL, text: Mapping[str, str] | None = None
+) -> bytes:
     """Encode an 8-bit image as PNG.
 
     Parameters
@@ -43,6 +46,9 @@ def encode_png(image: np.ndarray, *, alpha: bool = True, level: int = PNG_COMPRE
         Keep the alpha channel of an (H, W, 4) image (colour type RGBA); False writes RGB.
     level : int
         zlib level, 0-9.
+    text : mapping of str to str, optional
+        tEXt chunks (keyword: text, Latin-1), written before the pixels so that a reader finds
+        them in the file's first bytes.
 
     Returns
     -------
@@ -63,11 +69,16 @@ def encode_png(image: np.ndarray, *, alpha: bool = True, level: int = PNG_COMPRE
     filtered[0, 1:] = rows[0]
     np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
     header = struct.pack(">IIBBBBB", width, height, 8, 6 if alpha else 2, 0, 0, 0)
+    notes = [
+        _chunk(b"tEXt", key.encode("latin-1") + b"\x00" + value.encode("latin-1"))
+        for key, value in (text or {}).items()
+    ]
     return b"".join(
         (
             _SIGNATURE,
             _chunk(b"IHDR", header),
             _chunk(b"sRGB", _SRGB_PERCEPTUAL),
+            *notes,
             _chunk(b"IDAT", zlib.compress(filtered.data, level)),
             _chunk(b"IEND", b""),
         )

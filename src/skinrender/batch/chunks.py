@@ -21,6 +21,7 @@ import numpy as np
 
 from skinrender.batch.manifest import BatchJob
 from skinrender.batch.work import JoinTask, RenderTask, TaskResult
+from skinrender.camera import turntable_front
 from skinrender.errors import InputFileError, OptionError, OutputError, OutputExistsError
 from skinrender.image_decode import open_image, read_pixels
 from skinrender.inputs import read_regular
@@ -133,8 +134,9 @@ def plan_work(
                 part = replace(part, output=replace(part.output, path=pattern, existing=frames_policy))
             tasks.append(RenderTask(key=len(tasks), job=index, render=part))
         if pattern is not None:
+            front = turntable_front(render.camera, job.frames, job.total, job.step)  # what a single run records
             joins[index] = JoinTask(
-                key=-1, job=index, render=render, frames_pattern=pattern, first=job.first, last=job.last
+                key=-1, job=index, render=render, frames_pattern=pattern, first=job.first, last=job.last, front=front
             )
     offset = len(tasks)
     joins = {i: replace(join, key=offset + n) for n, (i, join) in enumerate(joins.items())}
@@ -166,7 +168,9 @@ def join_video(task: JoinTask) -> TaskResult:
         height=image.height,
         alpha=alpha,
         spec=render.output,
+        frames=(task.first, task.last),
         count=task.last - task.first + 1,
+        front=task.front,
     ) as writer:
         for index in range(task.first, task.last + 1):
             writer.write(index, _chunk_frame(video.path, frames.frame_path(index), render))

@@ -55,7 +55,8 @@ class RenderTask:
 
 @dataclass(frozen=True)
 class JoinTask:
-    """Encode the PNG frames ``first..last`` of ``frames`` (a pattern) into ``render``'s video."""
+    """Encode the PNG frames ``first..last`` of ``frames`` (a pattern) into ``render``'s video;
+    ``front``: the frame it records as facing the model's front (:mod:`skinrender.output.front`)."""
 
     key: int
     job: int
@@ -63,6 +64,7 @@ class JoinTask:
     frames_pattern: str
     first: int
     last: int
+    front: int | None = None
     attempt: int = 1
 
     @property

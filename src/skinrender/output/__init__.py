@@ -25,6 +25,7 @@ import numpy as np
 
 from skinrender.colour import linear_to_srgb, parse_colour, srgb_to_linear, to_srgb8
 from skinrender.job import OutputSpec
+from skinrender.output.front import exr_attributes, png_text
 from skinrender.output.targets import Target, parse_target, plan_outputs
 
 __all__ = [
@@ -101,6 +102,7 @@ def open_writer(
     frames: tuple[int, int] | None = None,
     exr_header: Callable[[int], Mapping[str, Any]] | None = None,
     count: int | None = None,
+    front: int | None = None,
 ) -> FrameWriter:
     """Open the writer for ``target``.
 
@@ -128,6 +130,10 @@ def open_writer(
         interruption is recognised (:mod:`skinrender.output.completeness`).
     exr_header : frame index -> more EXR header attributes (exr.camera_header); other formats
         ignore it.
+    front : int, optional
+        The frame that faces the model's front (a turntable's), by its index in the render as
+        ``write`` numbers frames; recorded in the output (:mod:`skinrender.output.front`): in a
+        video (one with ``count``) as its place in the file, counted from ``frames[0]``.
 
     Raises
     ------
@@ -143,7 +149,10 @@ def open_writer(
     if target.kind == "video":
         from skinrender.output.video import VideoWriter
 
-        return VideoWriter(target, fps=fps, width=width, height=height, alpha=alpha, spec=spec, frames=count)
+        place = None if front is None else front - (0 if frames is None else frames[0])
+        return VideoWriter(
+            target, fps=fps, width=width, height=height, alpha=alpha, spec=spec, frames=count, front=place
+        )
     from skinrender.output.sequence import ImageSequenceWriter
 
     wants: Literal["srgb8", "linear"]
@@ -151,13 +160,17 @@ def open_writer(
     if target.format == "png":
         from skinrender.output.png import save_png
 
-        wants, save, extra = "srgb8", partial(save_png, alpha=alpha), {}
+        text = None if front is None else png_text(target.number(front))
+        wants, save, extra = "srgb8", partial(save_png, alpha=alpha, text=text), {}
     else:
         from skinrender.output.exr import save_exr
 
         wants = "linear"
         save = partial(save_exr, full_float=spec.exr_float, with_depth=spec.exr_depth)
-        extra = {"needs_depth": spec.exr_depth, "frame_header": exr_header}
+        header = (
+            exr_header if front is None else partial(_marked_header, exr_header, exr_attributes(target.number(front)))
+        )
+        extra = {"needs_depth": spec.exr_depth, "frame_header": header}
     return ImageSequenceWriter(
         target,
         width=width,
@@ -169,3 +182,10 @@ def open_writer(
         lock=frames is not None,
         **extra,
     )
+
+
+def _marked_header(
+    exr_header: Callable[[int], Mapping[str, Any]] | None, marked: Mapping[str, Any], index: int
+) -> dict[str, Any]:
+    """Frame ``index``'s EXR header attributes with the sequence's front (``marked``) added."""
+    return {**({} if exr_header is None else exr_header(index)), **marked}

@@ -5,7 +5,9 @@ such a video must not pass for a finished one. Two marks make it recognisable, b
 file itself, so nothing can come apart from it (no sidecar to lose, copy or leave behind):
 
 - mp4, mov and webm carry ``comment = "skinrender frames=N"``: N frames were meant to be written
-  (what ``ffprobe -show_format`` or any player's info panel shows).
+  (what ``ffprobe -show_format`` or any player's info panel shows). A turntable's comment goes on
+  ``front=K``, the frame facing the model's front (:mod:`skinrender.output.front`), which the
+  frame count ignores: ``skinrender frames=12 front=11``.
 - the number of frames the file really holds, counted by ffmpeg (a stream copy, no decoding).
 
 A video is complete when the count equals the frames this render would write and, where the
@@ -39,6 +41,8 @@ __all__ = [
     "PROBE_BASE_SECONDS",
     "frame_is_finished",
     "frames_comment",
+    "parse_comment",
+    "parse_exr_header",
     "publish_policy",
     "video_frames",
     "video_is_complete",
@@ -49,7 +53,9 @@ COMMENT_FORMATS = ("mp4", "mov", "webm")  # containers whose muxers write a comm
 # than 1 s per 16 MiB on any disk, so this only stops an ffmpeg that is stuck.
 PROBE_BASE_SECONDS = 10.0
 PROBE_SECONDS_PER_MIB = 1 / 16
-_COMMENT = re.compile(r"^\s*comment\s*:\s*skinrender frames=(\d+)\s*$", re.IGNORECASE | re.MULTILINE)
+_COMMENT = re.compile(
+    r"^\s*comment\s*:\s*skinrender frames=(\d+)(?: front=(\d+))?\s*$", re.IGNORECASE | re.MULTILINE
+)  # a comment of an older skinrender has no front
 _COUNT = re.compile(r"frame=\s*(\d+)")
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -62,9 +68,19 @@ _EXR_SPECIAL = 0x200 | 0x800 | 0x1000  # tiled, deep, multi-part: the header alo
 _EXR_LINES = (1, 1, 1, 16, 32, 16, 32, 32, 32, 256)
 
 
-def frames_comment(frames: int) -> str:
-    """The comment recorded in a video meant to hold ``frames`` frames."""
-    return f"skinrender frames={frames}"
+def frames_comment(frames: int, front: int | None = None) -> str:
+    """The comment recorded in a video meant to hold ``frames`` frames, whose frame ``front`` (0 is
+    its first) faces the model's front, where it is known."""
+    return f"skinrender frames={frames}" + ("" if front is None else f" front={front}")
+
+
+def parse_comment(description: str) -> tuple[int | None, int | None]:
+    """(frames meant, frame facing the front) of the comment in ffmpeg's description of a video
+    (its log after ``-i``); None for what the comment does not say, or no comment of ours."""
+    found = _COMMENT.search(description)
+    if found is None:
+        return None, None
+    return int(found.group(1)), None if found.group(2) is None else int(found.group(2))
 
 
 def publish_policy(existing: str, path: str, finished: Callable[[str], bool]) -> str:
@@ -139,8 +155,7 @@ def video_frames(path: str) -> tuple[int, int | None]:
     log = result.stderr.decode("utf-8", "replace")
     counts = _COUNT.findall(log)
     held = int(counts[-1]) if result.returncode == 0 and counts else 0
-    meant = _COMMENT.search(log)
-    return held, int(meant.group(1)) if meant else None
+    return held, parse_comment(log)[0]
 
 
 def video_is_complete(path: str, frames: int) -> bool:
@@ -181,7 +196,7 @@ def _exr_is_whole(file: BinaryIO) -> bool:
     if len(head) < 8 or head[:4] != _EXR_MAGIC:
         return False
     flags = int.from_bytes(head[4:8], "little")
-    attributes = _exr_header(head, 8)
+    attributes = parse_exr_header(head, 8)
     if attributes is None:
         return False
     end, values = attributes
@@ -204,9 +219,10 @@ def _exr_is_whole(file: BinaryIO) -> bool:
     return last + 8 + length <= size
 
 
-def _exr_header(data: bytes, at: int) -> tuple[int, dict[str, bytes]] | None:
-    """(offset just past the header, attribute name -> value bytes), or None if it does not parse
-    within ``data``."""
+def parse_exr_header(data: bytes, at: int) -> tuple[int, dict[str, bytes]] | None:
+    """(offset just past the header, attribute name -> value bytes) of the single-part EXR header
+    that starts at ``at`` of ``data`` (8: after the magic number and version), or None if it does
+    not parse within ``data``."""
     values: dict[str, bytes] = {}
     while True:
         name_end = data.find(b"\x00", at)

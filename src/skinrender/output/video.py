@@ -173,11 +173,12 @@ def _output_rate(fmt: str, rate: Fraction) -> list[str]:
     return [] if fmt == "gif" else ["-r", str(rate)]
 
 
-def _completeness_tag(fmt: str, frames: int | None) -> list[str]:
-    """Record the frames meant to be written, so an interrupted video is told from a whole one."""
+def _completeness_tag(fmt: str, frames: int | None, front: int | None) -> list[str]:
+    """Record the frames meant to be written, so an interrupted video is told from a whole one,
+    and the frame facing the model's front (:mod:`skinrender.output.front`)."""
     if frames is None or fmt not in COMMENT_FORMATS:
         return []
-    return ["-metadata", f"comment={frames_comment(frames)}"]
+    return ["-metadata", f"comment={frames_comment(frames, front)}"]
 
 
 class _Stalled(Exception):
@@ -208,6 +209,7 @@ class VideoWriter(WriterLifecycle):
         alpha: bool,
         spec: OutputSpec,
         frames: int | None = None,
+        front: int | None = None,
     ) -> None:
         check_video_size(target.format, width, height, spec.pad)
         import imageio_ffmpeg
@@ -237,7 +239,7 @@ class VideoWriter(WriterLifecycle):
             ffmpeg, "-hide_banner", "-loglevel", "error", "-y",
             "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-framerate", str(rate), "-i", "-",
             "-an", *_output_rate(target.format, rate), *ffmpeg_arguments(target.format, alpha=alpha, spec=spec, width=width, height=height),
-            *_completeness_tag(target.format, frames),
+            *_completeness_tag(target.format, frames, front),
             "-f", _MUXERS[target.format], self._temporary.reopen_path,
         ]  # fmt: skip
         self._stderr = tempfile.TemporaryFile()

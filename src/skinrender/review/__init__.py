@@ -70,10 +70,8 @@ def sheet_command(
         Of the page (default: the paths given).
     thumbnail_time : float, optional
         Seconds after each output's first frame of the frame its thumbnail shows (default: the
-        first frame). Files do not record their camera, so a turntable's front is not known
-        here: a turntable of the auto camera starts at its --view (30 degrees from the front by
-        default), facing the viewer; ``skinrender batch --gallery`` knows each job and shows
-        the frame facing the front.
+        frame that a skinrender turntable records as facing the model's front, see
+        :mod:`skinrender.output.front`; the first frame of any other output).
     fps : float, optional
         Frames per second of image sequences, for ``thumbnail_time`` (default: 30); videos carry theirs.
 
@@ -91,6 +89,6 @@ def sheet_command(
     OutputError
         The gallery cannot be written (exit 1).
     """
-    items = [replace(item, time=thumbnail_time or 0.0, fps=fps) for item in collect_items(paths, exclude=[out_dir])]
+    items = [replace(item, time=thumbnail_time, fps=fps) for item in collect_items(paths, exclude=[out_dir])]
     shown = title if title is not None else "skinrender review: " + " ".join(str(p) for p in paths)
     return write_gallery(items, out_dir, title=shown, columns=columns, thumb_size=thumb_size, overwrite=overwrite)

@@ -5,9 +5,10 @@ image sequence (files that differ only in a trailing frame number, ``frame_0000.
 ``frame_0001.png``, ...) is one item. Hidden files, such as the temporary files of writes in
 progress, are ignored.
 
-An item's thumbnail is its frame at ``time`` seconds after its first (0 unless a batch or
-``--thumbnail-time`` says otherwise; see :func:`representative_frame`): the first frame rather
-than the middle one, which is the back view of a one-turn turntable.
+An item's thumbnail is its frame at ``time`` seconds after its first, when a batch or
+``--thumbnail-time`` says which (see :func:`representative_frame`); otherwise the frame that the
+output records as facing the model's front (a skinrender turntable's: :mod:`skinrender.output.front`),
+else its first frame, never the middle one, which is the back view of a one-turn turntable.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from skinrender.errors import InputError
 from skinrender.image_decode import open_image, read_pixels
 from skinrender.inputs import descriptor_path, open_regular
 from skinrender.options import option
+from skinrender.output.completeness import parse_comment
+from skinrender.output.front import HEAD_BYTES, recorded_front
 
 __all__ = ["IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "ReviewItem", "collect_items", "is_blank", "representative_frame"]
 
@@ -57,14 +60,19 @@ class ReviewItem:
     warnings : tuple of str
     error : str or None
         Why the output is missing or incomplete.
-    time : float
-        Seconds after its first frame of the frame its thumbnail shows (0: the first frame).
+    time : float or None
+        Seconds after its first frame of the frame its thumbnail shows (0: the first frame); None:
+        the frame the output records as facing the front (``front``, or a video's comment), else
+        the first.
     fps : float, optional
         Frames per second of an image sequence, to find the frame at ``time`` (default: the
         render's default, 30); a video's own rate is read from the file.
     note : str or None
         What the page says about the thumbnail: that the frame at ``time`` was blank and which
         one is shown instead (set by :func:`skinrender.review.sheet.thumbnails`).
+    front : int or None
+        The place in ``files`` of the frame that a sequence's files record as facing the model's
+        front (read by :func:`collect_items`); a video records its own, read with its thumbnail.
     """
 
     label: str
@@ -72,9 +80,10 @@ class ReviewItem:
     settings: dict[str, str] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     error: str | None = None
-    time: float = 0.0
+    time: float | None = None
     fps: float | None = None
     note: str | None = None
+    front: int | None = None
 
     @property
     def kind(self) -> str:
@@ -90,8 +99,13 @@ class ReviewItem:
 
     @property
     def shown_index(self) -> int:
-        """The frame of a sequence at ``time`` (the last one when it ends sooner); 0 for a video."""
-        return 0 if self.kind == "video" else min(round(self.time * self.frame_rate), len(self.files) - 1)
+        """The frame of a sequence at ``time`` (the last one when it ends sooner), or without a
+        time the one facing the front (``front``, else the first); 0 for a video."""
+        if self.kind == "video":
+            return 0
+        if self.time is None:
+            return self.front or 0
+        return min(round(self.time * self.frame_rate), len(self.files) - 1)
 
     @property
     def shown_file(self) -> str:
@@ -161,6 +175,7 @@ class _Video:
             0.0 if duration is None else sum(float(x) * 60**i for i, x in enumerate(reversed(duration.groups())))
         )
         self.fps = float(rate.group(1)) if rate is not None and float(rate.group(1)) > 0 else None
+        self.front = parse_comment(described)[1]  # the frame facing the front, where skinrender recorded it
 
     def fail(self, reason: str) -> InputError:
         return InputError(f"{self.path}: not a readable video ({reason})")
@@ -202,10 +217,14 @@ def _png_files(stream: bytes) -> Iterator[bytes]:
 
 
 def _video_frame(item: ReviewItem) -> tuple[np.ndarray, str | None]:
-    """The frame of a video at ``item.time``, or the next covered one (see :func:`representative_frame`)."""
+    """The frame of a video at ``item.time`` (without one, the frame it records as facing the front,
+    else the first), or the next covered one (see :func:`representative_frame`)."""
     with open_regular(item.files[0]) as file:
         video = _Video(item.files[0], file)
-        wanted = 0 if video.fps is None else round(item.time * video.fps)
+        if item.time is None:
+            wanted = video.front or 0
+        else:
+            wanted = 0 if video.fps is None else round(item.time * video.fps)
         if video.seconds > 0 and video.fps is not None:
             wanted = min(wanted, max(round(video.seconds * video.fps) - 1, 0))
         first = video.frames(wanted, 1)
@@ -248,10 +267,11 @@ def _sequence_frame(item: ReviewItem) -> tuple[np.ndarray, str | None]:
 def representative_frame(item: ReviewItem) -> tuple[np.ndarray, str | None]:
     """The picture that stands for ``item``, (H, W, 4) uint8 sRGB, straight alpha, and its note.
 
-    It is the frame at ``item.time``. When that frame is blank (:func:`is_blank`: nothing is
+    It is the frame at ``item.time``; without a time, the frame the output records as facing the
+    model's front, else the first. When that frame is blank (:func:`is_blank`: nothing is
     covered, a model out of view or not drawn), the next covered one of the following
     BLANK_SEARCH - 1 frames is shown instead, going on from the first frame after the last one,
-    and the note says so; it is None when the frame at ``item.time`` is shown.
+    and the note says so; it is None when the frame wanted is shown.
 
     Raises
     ------
@@ -290,6 +310,26 @@ def _label(root: Path, folder: Path, name: str) -> str:
     return "/".join([root.resolve().name, *folder.relative_to(root).parts, *([name] if name else [])])
 
 
+def _recorded_front(files: Sequence[str]) -> int | None:
+    """The place in ``files`` (a sequence's frames, in order) of the frame that its first frame
+    records as facing the front (:func:`~skinrender.output.front.recorded_front`, from the file's
+    first bytes); None when it records none or that frame is not among ``files``."""
+    if len(files) < 2:
+        return None
+    try:
+        with open_regular(files[0]) as file:
+            number = recorded_front(file.read(HEAD_BYTES))
+    except (InputError, OSError):
+        return None  # not read here: the thumbnail's own read says what is wrong with the file
+    if number is None:
+        return None
+    for place, name in enumerate(files):
+        match = _FRAME_NUMBER.match(os.path.splitext(os.path.basename(name))[0])
+        if match is not None and int(match.group(2)) == number:
+            return place
+    return None
+
+
 def _file_settings(files: Sequence[str]) -> dict[str, str]:
     return {"frames": str(len(files))} if len(files) > 1 else {}
 
@@ -298,7 +338,8 @@ def collect_items(paths: Sequence[str | Path], *, exclude: Sequence[str | Path] 
     """Find the outputs in ``paths`` (video or image files, or folders searched recursively).
 
     Labels start with the name of the folder given. Folders in ``exclude`` are not searched (a
-    gallery written inside the folder it reviews does not review itself the next time).
+    gallery written inside the folder it reviews does not review itself the next time). Each
+    sequence's ``front`` is read from its first frame.
 
     Raises
     ------
@@ -322,7 +363,8 @@ def collect_items(paths: Sequence[str | Path], *, exclude: Sequence[str | Path] 
                 d for d in subfolders if not d.startswith(".") and (Path(folder) / d).resolve() not in skipped
             )
             for name, files in _groups(Path(folder), names):
-                items.append(ReviewItem(_label(path, Path(folder), name), tuple(files), _file_settings(files)))
+                label = _label(path, Path(folder), name)
+                items.append(ReviewItem(label, tuple(files), _file_settings(files), front=_recorded_front(files)))
     if not items:
         shown = ", ".join(str(p) for p in paths)
         raise InputError(f"{shown}: no videos or PNG/EXR images to review")
