@@ -33,7 +33,7 @@ from skinrender.output import FrameWriter, alpha_warning, open_writer
 from skinrender.output.exr import camera_header
 from skinrender.output.targets import Target, parse_target, plan_outputs
 from skinrender.output.video import check_video, fps_fraction
-from skinrender.posing import held_joint, resolve_timeline, timeline_length, world_poses
+from skinrender.posing import held_joint, job_timeline, timeline_length, world_poses
 from skinrender.renderer.film import FilmLook
 from skinrender.renderer.lighting import Lighting
 from skinrender.renderer.prefilter import environment_key, prefiltered_environment
@@ -317,15 +317,7 @@ def prepare(job: RenderJob, asset: Asset | None = None, draw_list: drawlist.Draw
     if asset is None:
         asset = load_model(job.model, job.limits)
     background = parse_colour(job.image.background)
-    timeline = resolve_timeline(
-        asset,
-        job.timeline,
-        root_motion=job.root_motion,
-        root_joint=job.root_joint,
-        retarget=job.retarget,
-        source_up=job.source_up,
-        limits=job.limits,
-    )
+    timeline = job_timeline(asset, job)
     if job.time.loops is not None and len(timeline.entries) > 1:
         raise OptionError(
             f"repeats one clip seamlessly, but the timeline has {len(timeline.entries)} entries; "

@@ -13,11 +13,12 @@ from skinrender.anim.sample import rest_pose
 from skinrender.anim.timeline import ClipStates, Timeline, evaluate_timeline
 from skinrender.asset import Asset
 from skinrender.errors import AnimationNotFoundError, OptionError
+from skinrender.job import RenderJob
 from skinrender.limits import Limits
 from skinrender.options import RootMotion
 from skinrender.timeline_spec import timeline_from_option
 
-__all__ = ["held_joint", "resolve_timeline", "timeline_length", "world_poses"]
+__all__ = ["held_joint", "job_timeline", "resolve_timeline", "timeline_length", "world_poses"]
 
 
 def resolve_timeline(
@@ -63,6 +64,20 @@ def resolve_timeline(
     if timeline.root_motion == "in-place" and timeline.root_joint is None:
         timeline = replace(timeline, root_joint=body_joint(asset))  # found once, not per chunk of frames
     return timeline
+
+
+def job_timeline(asset: Asset, job: RenderJob) -> Timeline:
+    """``job``'s timeline on ``asset`` with every timeline setting of the job: the one place that
+    reads them, for render, pose, dry runs and manifests alike."""
+    return resolve_timeline(
+        asset,
+        job.timeline,
+        root_motion=job.root_motion,
+        root_joint=job.root_joint,
+        retarget=job.retarget,
+        source_up=job.source_up,
+        limits=job.limits,
+    )
 
 
 def held_joint(asset: Asset, timeline: Timeline) -> int | None:

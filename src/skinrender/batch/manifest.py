@@ -52,7 +52,7 @@ from skinrender.options import RETARGET_MODES, canonical, merge_options, spans_t
 from skinrender.output.lock import output_key
 from skinrender.output.targets import parse_target
 from skinrender.output.video import check_video
-from skinrender.posing import resolve_timeline, timeline_length
+from skinrender.posing import job_timeline, timeline_length
 from skinrender.timeline_spec import resolve_clip
 from skinrender.timing import FrameList, plan_frames, sequence_length
 
@@ -305,15 +305,7 @@ def _expand(values: dict, folder: str, prefix: str, models: _LastModel) -> list[
 def _planned(label: str, asset, render: RenderJob, shown: str | None, templated: bool) -> BatchJob:
     """The job with its frame range, or with ``error`` when the model cannot play it."""
     try:
-        timeline = resolve_timeline(
-            asset,
-            render.timeline,
-            root_motion=render.root_motion,
-            root_joint=render.root_joint,
-            retarget=render.retarget,
-            source_up=render.source_up,
-            limits=render.limits,
-        )
+        timeline = job_timeline(asset, render)
         length = sequence_length(render.time, render.camera, timeline_length(asset, timeline))
         plan = plan_frames(render.time, length, max_frames=render.limits.max_frames)
         target = parse_target(render.output.path, frame_count=plan.total, first_number=render.output.first_number)

@@ -38,19 +38,11 @@ def run(args: argparse.Namespace) -> int:
     from skinrender.job import RenderJob
     from skinrender.loading import load_model, model_label
     from skinrender.posefile import compute_pose, write_pose
-    from skinrender.posing import resolve_timeline
+    from skinrender.posing import job_timeline
 
     job = RenderJob.from_options(given_options(args))
     asset = load_model(job.model, job.limits)
-    timeline = resolve_timeline(
-        asset,
-        job.timeline,
-        root_motion=job.root_motion,
-        root_joint=job.root_joint,
-        retarget=job.retarget,
-        source_up=job.source_up,
-        limits=job.limits,
-    )
+    timeline = job_timeline(asset, job)
     arrays, meta = compute_pose(
         asset,
         timeline,

@@ -89,19 +89,11 @@ def dry_run(job: RenderJob, report: str | None) -> int:
     from skinrender.cli.plan import describe_plan, format_plan
     from skinrender.loading import load_model, model_label
     from skinrender.pipeline import output_target
-    from skinrender.posing import resolve_timeline, timeline_length
+    from skinrender.posing import job_timeline, timeline_length
     from skinrender.timing import plan_frames, sequence_length
 
     asset = load_model(job.model, job.limits)
-    timeline = resolve_timeline(
-        asset,
-        job.timeline,
-        root_motion=job.root_motion,
-        root_joint=job.root_joint,
-        retarget=job.retarget,
-        source_up=job.source_up,
-        limits=job.limits,
-    )
+    timeline = job_timeline(asset, job)
     length = sequence_length(job.time, job.camera, timeline_length(asset, timeline))
     plan = plan_frames(job.time, length, max_frames=job.limits.max_frames)
     output_target(job, plan)  # refuses what the render would refuse
