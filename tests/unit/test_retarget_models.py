@@ -66,11 +66,14 @@ X_DOWN = np.array([-np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)])  # -90 deg 
         ("mocap_fingers.bvh", np.array([0.0, 0.0, 0.0, 1.0])),
     ],
 )
-def test_real_motion_capture_on_xbot_points_every_bone_as_the_actor_does(name, turn):
+@pytest.mark.parametrize("character", ["Xbot.glb", "Michelle.glb", "Soldier.glb"])
+def test_real_motion_capture_points_every_bone_as_the_actor_does(name, turn, character):
     from skinrender.bvh import load_bvh
     from skinrender.limits import Limits
 
-    xbot = load_asset(str(MODELS / "Xbot.glb"))
+    if not (MODELS / character).is_file():
+        pytest.skip(f"{character} not present at {MODELS}")
+    xbot = load_asset(str(MODELS / character))  # the target, whichever character
     source = load_bvh(str(BVH / name), Limits())
     timeline = resolve_timeline(xbot, str(BVH / name))
     clip = timeline.clips[timeline.entries[0].clip]
@@ -79,6 +82,12 @@ def test_real_motion_capture_on_xbot_points_every_bone_as_the_actor_does(name, t
     p_s = local_to_model(source.nodes, sample_clip(source.clips[0], source.nodes, keys))[..., :3, 3]
     p_x = local_to_model(xbot.nodes, sample_clip(clip, xbot.nodes, keys))[..., :3, 3]
     r_s, r_x = find_roles(source.nodes), find_roles(xbot.nodes, xbot.skins)
+    # ``turn`` faces the actor along +Z; the character faces its own forward, cross(L - R, up) of
+    # its rest upper legs (Soldier faces -Z): the turn about +Y from +Z onto it comes on top.
+    rest = local_to_model(xbot.nodes, rest_pose(xbot.nodes, 1))[0, :, :3, 3]
+    across = rest[r_x["leftUpperLeg"]] - rest[r_x["rightUpperLeg"]]
+    angle = np.arctan2(-across[2], across[0])  # forward = cross(across, +Y) = (-across.z, 0, across.x)
+    turn = quat.multiply(np.array([0.0, np.sin(angle / 2), 0.0, np.cos(angle / 2)]), turn)
     # Bones whose two joints are parent and child in the file (mocap_xzy's Neck1 between Neck
     # and Head has no role: its turn is not carried over, so that bone is not compared).
     for a, b in BONES:
