@@ -23,7 +23,7 @@ from skinrender.renderer.environment import (
     read_environment,
     studio_environment,
 )
-from skinrender.renderer.prefilter import brdf_lut, prefilter
+from skinrender.renderer.prefilter import compute_brdf_lut, prefilter
 
 
 def two_k_map() -> np.ndarray:
@@ -63,7 +63,7 @@ def main() -> None:
             ("studio: generate + prefilter", lambda: prefilter(studio_environment())),
             ("2k map in memory: prefilter", lambda: prefilter(image)),
             ("2k EXR file: read + prefilter", lambda: prefilter(read_environment(path))),
-            ("BRDF table 64x64, 512 samples", lambda: brdf_lut.__wrapped__()),
+            ("BRDF table 64x64, 512 samples", compute_brdf_lut),
         ]
         for name, work in cases:
             wall, cpu = best(args.repeats, work)

@@ -65,25 +65,33 @@ class EnvironmentLight:
         self.max_lod = float(len(levels) - 1)
         self._sh = np.ascontiguousarray(prefiltered.sh, dtype=np.float32).tobytes()
         self._cubes: dict[int, moderngl.TextureCube] = {}
-        height, width = levels[0].shape[:2]
-        self.texture = ctx.texture((width, height), 4, _rgba32f(levels[0]), dtype="f4")
-        try:
-            # Allocates and sets GL_TEXTURE_MAX_LEVEL; the levels are then replaced by the prefiltered ones.
-            self.texture.build_mipmaps(0, len(levels) - 1)
-            for level, image in enumerate(levels[1:], start=1):
-                self.texture.write(_rgba32f(image), level=level)
-            self.texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            self.texture.repeat_x, self.texture.repeat_y = True, False  # u wraps around, v stops at the poles
-            lut = self._lut = brdf_lut()
-            self.lut = ctx.texture(
-                lut.shape[1::-1], 2, np.ascontiguousarray(lut, dtype=np.float32).tobytes(), dtype="f4"
-            )
-        except Exception:
-            self.texture.release()
-            raise
+        self._chain: moderngl.Texture | None = None  # made on first use: most characters only need cubes
+        lut = self._lut = brdf_lut()
+        self.lut = ctx.texture(lut.shape[1::-1], 2, np.ascontiguousarray(lut, dtype=np.float32).tobytes(), dtype="f4")
         ctx.enable_direct(GL_TEXTURE_CUBE_MAP_SEAMLESS)  # bilinear filtering reads across cube faces
         self.lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.lut.repeat_x = self.lut.repeat_y = False
+
+    @property
+    def texture(self) -> moderngl.Texture:
+        """The equirect mip chain, made on first use: its mipmap allocation costs llvmpipe about
+        0.1 s in a fresh process, which a model of constant roughness never needs to pay."""
+        if self._chain is None:
+            levels = self._levels
+            height, width = levels[0].shape[:2]
+            texture = self._ctx.texture((width, height), 4, _rgba32f(levels[0]), dtype="f4")
+            try:
+                # Allocates and sets GL_TEXTURE_MAX_LEVEL; the levels are then replaced by the prefiltered ones.
+                texture.build_mipmaps(0, len(levels) - 1)
+                for level, image in enumerate(levels[1:], start=1):
+                    texture.write(_rgba32f(image), level=level)
+            except Exception:
+                texture.release()
+                raise
+            texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            texture.repeat_x, texture.repeat_y = True, False  # u wraps around, v stops at the poles
+            self._chain = texture
+        return self._chain
 
     def _cube(self, roughness: float) -> moderngl.TextureCube:
         """The cube map of the prefiltered light for one roughness, made on first use: the face size
@@ -128,7 +136,9 @@ class EnvironmentLight:
             matrix.write(environment_from_view(view, self.lighting.rotation).T.tobytes())
 
     def release(self) -> None:
-        self.texture.release()
+        if self._chain is not None:
+            self._chain.release()
+            self._chain = None
         self.lut.release()
         for cube in self._cubes.values():
             cube.release()

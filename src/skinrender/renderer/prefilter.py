@@ -12,7 +12,9 @@
 
 Prefiltering runs once per environment per process: :func:`prefiltered_environment` is a pure
 function of the environment's identity (the studio, or a file's path, size and modification time),
-cached with functools.lru_cache; batch workers are processes, so each keeps its own.
+cached with functools.lru_cache; batch workers are processes, so each keeps its own. The built-in
+studio's light and the BRDF table never change: they are computed at build time and shipped
+(:mod:`skinrender.renderer.studio_light`), so a render only reads them.
 """
 
 from __future__ import annotations
@@ -23,12 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skinrender.renderer.environment import (
-    direction_to_uv,
-    equirect_directions,
-    read_environment,
-    studio_environment,
-)
+from skinrender.renderer.environment import direction_to_uv, equirect_directions, read_environment
 
 BASE_WIDTH = 512  # columns of mip 0 (roughness 0): real viewers downsample the source to about this
 SPECULAR_LEVELS = 6  # 512x256 .. 16x8, roughness 0, 0.2, .. 1
@@ -66,8 +63,11 @@ def environment_key(environment: str | os.PathLike[str] | None) -> EnvironmentKe
 @functools.lru_cache(maxsize=4)
 def prefiltered_environment(key: EnvironmentKey) -> PrefilteredEnvironment:
     """The prefiltered light of the environment ``key`` (from :func:`environment_key`), once per process."""
-    radiance = studio_environment() if key[0] == "studio" else read_environment(key[1])
-    return prefilter(radiance)
+    if key[0] == "studio":
+        from skinrender.renderer.studio_light import studio_prefiltered
+
+        return studio_prefiltered()
+    return prefilter(read_environment(key[1]))
 
 
 def prefilter(radiance: np.ndarray) -> PrefilteredEnvironment:
@@ -299,8 +299,14 @@ def split_sum_brdf(n_dot_v: np.ndarray, roughness: float, samples: int = LUT_SAM
     return np.stack([((1.0 - fresnel) * g).mean(axis=1), (fresnel * g).mean(axis=1)], axis=-1)
 
 
-@functools.lru_cache(maxsize=1)
-def brdf_lut(size: int = LUT_SIZE, samples: int = LUT_SAMPLES) -> np.ndarray:
+def brdf_lut() -> np.ndarray:
+    """The (LUT_SIZE, LUT_SIZE, 2) table of :func:`compute_brdf_lut`, as shipped (read once per process)."""
+    from skinrender.renderer.studio_light import packaged
+
+    return packaged()["brdf_lut"]
+
+
+def compute_brdf_lut(size: int = LUT_SIZE, samples: int = LUT_SAMPLES) -> np.ndarray:
     """(size, size, 2) float32: [roughness row, n.v column] -> (scale, bias) of F0 in the split sum.
 
     Texel (j, i) is at n.v = (i + 0.5) / size and roughness = (j + 0.5) / size, so a bilinear
