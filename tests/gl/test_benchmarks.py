@@ -31,7 +31,13 @@ TABLES = {
     "bench_raw_moderngl.py": ("no extra features", "srgb studio depth_texture pbo", "64x64 msaa 0  raw"),
     "bench_render.py": ("steady/bound", "dancer 64x64 msaa0", "peak RSS mp4 128x128: 2 frames"),
     "bench_renderer.py": ("ms CPU/frame", "64x64 msaa 0  unlit"),
-    "bench_startup.py": ("| frames | first frame (s, median) | peak memory (MB) |", "1,000 vs 10 frames"),
+    "bench_startup.py": (
+        "| stage | seconds (fastest timed run) |",
+        "| whole process, timed |",
+        "first frame of a 64x64 lit job",
+        "| frames | first frame (s, median) | peak memory (MB) |",
+        "1,000 vs 10 frames",
+    ),
 }
 
 
