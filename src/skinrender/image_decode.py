@@ -27,9 +27,12 @@ from __future__ import annotations
 import io
 import threading
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-from PIL import Image, ImageSequence
+
+if TYPE_CHECKING:
+    from PIL import Image
 
 __all__ = ["open_image", "read_pixels"]
 
@@ -63,6 +66,8 @@ def open_image(data: bytes, formats: Sequence[str], fail: Fail) -> Image.Image:
     Exception
         ``fail(reason)``: not one of ``formats``, or a damaged header.
     """
+    from PIL import Image  # here: Pillow and its plugins cost a model without textures (and every parser) 10 ms
+
     try:
         with _BOMB_CHECK:
             saved, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
@@ -101,6 +106,8 @@ def read_pixels(image: Image.Image, fail: Fail, *, mode: str | None = None, ever
     Exception
         ``fail(reason)`` for data that cannot be decoded (a truncated stream, a bad checksum).
     """
+    from PIL import ImageSequence
+
     try:
         if every_frame:
             return np.stack([_frame(frame, mode) for frame in ImageSequence.Iterator(image)])
