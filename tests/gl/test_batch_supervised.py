@@ -67,10 +67,15 @@ def test_a_thousand_workers_are_lowered_with_a_warning_and_the_batch_succeeds(gl
         TINY + '[[job]]\nmodel = "models/strip.glb"\nout = "a/"\n[[job]]\nmodel = "models/quad.glb"\nout = "b/"\n'
     )
     code, err, _ = cli(["batch", "batch.toml", "--workers", "1000"], models, timeout=90)
+    from skinrender.batch.run import JOB_SECONDS, PIXEL_SECONDS, WORKER_START_SECONDS
+
     machine = len(os.sched_getaffinity(0))
-    count = min(machine, 2)
+    work = 2 * (JOB_SECONDS + 2 * 64 * 64 * PIXEL_SECONDS)  # two tiny jobs: less than a worker's start-up
     assert code == 0, err
-    warning = f"warning: --workers 1000 lowered to {count} ({machine} core{'s' * (machine != 1)}, 2 job groups)"
+    warning = (
+        f"warning: --workers 1000 lowered to 1 ({machine} core{'s' * (machine != 1)}, 2 job groups, "
+        f"about {work:.1f} s of work for {WORKER_START_SECONDS:g} s of start-up per worker)"
+    )
     assert err.splitlines()[0] == warning
     assert "batch: 2 of 2 jobs ok, 4 frames" in err
     assert sorted(os.listdir(models / "a")) == sorted(os.listdir(models / "b")) == ["frame_0000.png", "frame_0001.png"]

@@ -368,12 +368,24 @@ def test_group_by_model_spreads_one_model_over_the_workers(folder):
     jobs = load(folder, '[defaults]\nfps = 10\n[[job]]\nmodel = "models/*.glb"\nout = "{model}/"\n')
     tasks, _, _ = plan_work(jobs, chunk=2, existing=None)  # 5 chunks per model
     groups = group_by_model(tasks, workers=4)
-    assert len(groups) == 4
+    assert len(groups) == 10  # halved towards 3 pieces per worker: here down to single chunks
     assert all(len({t.model for t in g}) == 1 for g in groups)
     assert sorted(t.key for g in groups for t in g) == [t.key for t in tasks]
     one_group_each = group_by_model(tasks, workers=1)
     assert [[t.model for t in g] for g in one_group_each] == [[jobs[0].model] * 5, [jobs[1].model] * 5]
     assert all(isinstance(t, RenderTask) for t in tasks)
+
+
+def test_group_by_model_hands_out_small_pieces_with_each_models_together(folder):
+    jobs = load(folder, '[defaults]\nfps = 10\n[[job]]\nmodel = "models/*.glb"\nout = "{model}/"\n')
+    tasks, _, _ = plan_work(jobs, chunk=1, existing=None)  # 10 one-frame chunks per model
+    groups = group_by_model(tasks, workers=2)
+    # 6 pieces for 2 workers: a worker that is done takes another piece while the other still works
+    assert len(groups) == 6 and all(2 <= len(g) <= 5 for g in groups)
+    models = [g[0].model for g in groups]
+    assert all(len({t.model for t in g}) == 1 for g in groups)
+    assert models == sorted(models, key=models.index)  # each model's pieces one after another
+    assert sorted(t.key for g in groups for t in g) == [t.key for t in tasks]
 
 
 class ScriptedExecutor:

@@ -172,8 +172,10 @@ def test_workers_are_capped_at_the_cores_and_the_groups_of_work(tmp_path):
 
     save(two_bone_strip(), tmp_path, "strip")
     save(morph_target(), tmp_path, "quad")
+    # 2 x 100 frames of 512x512: seconds of work, worth a worker per core
     (tmp_path / "batch.toml").write_text(
-        TINY + '[[job]]\nmodel = "strip.glb"\nout = "a/"\n[[job]]\nmodel = "quad.glb"\nout = "b/"\n'
+        '[defaults]\nsize = "512x512"\nframes = 100\n[[job]]\nmodel = "strip.glb"\nout = "a/"\n'
+        '[[job]]\nmodel = "quad.glb"\nout = "b/"\n'
     )
     tasks, _, _ = plan_work(load_manifest(str(tmp_path / "batch.toml")), chunk=None, existing=None)
     machine = len(os.sched_getaffinity(0))
@@ -185,6 +187,32 @@ def test_workers_are_capped_at_the_cores_and_the_groups_of_work(tmp_path):
     )
     assert local_workers(None, tasks) == (expected, None)  # the default says nothing
     assert local_workers(1, tasks) == (1, None)
+
+
+def test_a_batch_smaller_than_a_workers_start_up_gets_one_worker(tmp_path, monkeypatch):
+    from skinrender.batch import run
+    from skinrender.batch.chunks import plan_work
+    from skinrender.batch.manifest import load_manifest
+
+    monkeypatch.setattr(run, "cores", lambda: 4)
+    for name in "abc":
+        save(two_bone_strip(), tmp_path, name)
+    (tmp_path / "batch.toml").write_text(TINY + '[[job]]\nmodel = "*.glb"\nout = "{model}/"\n')
+    tasks, _, _ = plan_work(load_manifest(str(tmp_path / "batch.toml")), chunk=None, existing=None)
+    # 3 jobs of 2 frames of 64x64: about 0.3 s of work, less than one worker's start-up
+    work = len(tasks) * run.JOB_SECONDS + 3 * 2 * 64 * 64 * run.PIXEL_SECONDS
+    assert run.work_seconds(tasks) == pytest.approx(work)
+    assert work < run.WORKER_START_SECONDS
+    assert local_workers(None, tasks) == (1, None)
+    count, warning = local_workers(3, tasks)
+    assert count == 1
+    assert warning == (
+        f"--workers 3 lowered to 1 (4 cores, 3 job groups, about {work:.1f} s of work for "
+        f"{run.WORKER_START_SECONDS:g} s of start-up per worker)"
+    )
+    # Twice a start-up's work is worth a second worker, no more.
+    monkeypatch.setattr(run, "PIXEL_SECONDS", (2.5 * run.WORKER_START_SECONDS - 0.3) / (3 * 2 * 64 * 64))
+    assert local_workers(None, tasks) == (2, None)
 
 
 # --- the Dask connection ------------------------------------------------------------------------

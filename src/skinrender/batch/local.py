@@ -15,6 +15,7 @@ are then nobody's (:func:`skinrender.atomic.remove_stale_temporaries`).
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import queue
 import signal
@@ -37,6 +38,7 @@ def _worker_main(worker: int, todo, events) -> None:
     # The parent stops a busy worker with SIGTERM: unwind (not die) so that its writer removes its
     # temporary file or finishes the video it holds, and the GL context is released.
     signal.signal(signal.SIGTERM, _exit_cleanly)
+    _warm_up()
     with WorkerSession() as session:
         while (group := todo.get()) is not None:
             events.put(("take", worker, [item.key for item in group]))
@@ -47,6 +49,16 @@ def _worker_main(worker: int, todo, events) -> None:
                     events.put(("frames", worker, FramesDone(key, done)))
 
                 events.put(("result", worker, session.execute(item, progress)))
+
+
+def _warm_up() -> None:
+    """What the first job needs whatever it is: the rendering modules and the studio light. The
+    first worker starts before the parent has planned the manifest, so this overlaps with that."""
+    from skinrender.renderer.studio_light import packaged
+
+    for module in ("skinrender.pipeline", "skinrender.renderer.renderer"):
+        importlib.import_module(module)
+    packaged()
 
 
 def _exit_cleanly(signum: int, frame: object) -> None:
@@ -60,7 +72,6 @@ class LocalExecutor:
     """
 
     def __init__(self, workers: int, job_timeout: float | None = None) -> None:
-        self.workers = workers
         self.job_timeout = job_timeout
         self._mp = multiprocessing.get_context("spawn")
         self._todo = self._mp.Queue()
@@ -72,14 +83,20 @@ class LocalExecutor:
         self._ready: deque = deque()
         self._early: deque = deque()  # events read while a stuck worker was being stopped
         self._next_id = 0
-        for _ in range(workers):
-            self._start_worker()
+        self.workers = 0
+        self.add_workers(workers)
 
     def __enter__(self) -> LocalExecutor:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close(wait=exc_type is None)
+
+    def add_workers(self, count: int) -> None:
+        """Start ``count`` more workers (the batch starts one before it plans, the rest after)."""
+        for _ in range(count):
+            self._start_worker()
+        self.workers += max(count, 0)
 
     def submit(self, group: list[WorkItem]) -> None:
         self._items.update((item.key, item) for item in group)

@@ -8,6 +8,7 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from skinrender.atomic import remove_stale_temporaries
 from skinrender.batch.chunks import plan_work
@@ -18,6 +19,18 @@ from skinrender.job import ExistingPolicy
 from skinrender.output.lock import remove_stale_locks
 from skinrender.output.targets import parse_target
 from skinrender.progress import ProgressLine
+
+if TYPE_CHECKING:
+    from skinrender.batch.dask_runner import DaskExecutor
+    from skinrender.batch.local import LocalExecutor
+
+# What the default worker count weighs (local_workers), measured on the 2-core llvmpipe machine of
+# benchmarks/RESULTS.md: a worker's start-up before its first frame (process, imports, GL context,
+# the first frame's shader code), a job's own set-up, and a frame's cost per pixel (512x512 lit:
+# about 0.05 s). Rough on purpose: they decide between one worker and more, not a schedule.
+WORKER_START_SECONDS = 4.0
+JOB_SECONDS = 0.1
+PIXEL_SECONDS = 2e-7
 
 
 @dataclass
@@ -188,14 +201,22 @@ def run_batch(
         raise OptionError(f"--workers {workers}: at least one worker is needed")
     if job_timeout is not None and not job_timeout > 0:
         raise OptionError(f"--job-timeout {job_timeout:g}: must be more than 0 seconds")
-    jobs = load_manifest(manifest, allow_outside_outputs=allow_outside_outputs)
-    tasks, joins, known = plan_work(jobs, chunk, existing)
+    # One local worker starts now, so that its start-up (interpreter, imports, the studio light)
+    # overlaps with planning, which opens every model; the others join once the work is known.
+    local = _start_local_worker(job_timeout) if scheduler is None else None
+    try:
+        jobs = load_manifest(manifest, allow_outside_outputs=allow_outside_outputs)
+        tasks, joins, known = plan_work(jobs, chunk, existing)
+        count, lowered = local_workers(workers, tasks) if tasks and scheduler is None else (0, None)
+        if lowered is not None and warn is not None:
+            warn(lowered)  # before the progress line is drawn
+    except BaseException:
+        if local is not None:
+            local.close(wait=False)  # it holds no work: stop it at once
+        raise
     outcomes = [JobOutcome() for _ in jobs]
     for index, result in known.items():
         outcomes[index].add(result, attempt=0)
-    count, lowered = local_workers(workers, tasks) if tasks and scheduler is None else (0, None)
-    if lowered is not None and warn is not None:
-        warn(lowered)  # before the progress line is drawn
     display = progress or BatchProgress()
     display.jobs_total = len(jobs)
     display.frames_total = sum(task.frames for task in tasks)
@@ -205,14 +226,13 @@ def run_batch(
         display.job_finished(outcomes[index].error is not None)
     if tasks:
         executor: DaskExecutor | LocalExecutor
-        if scheduler is not None:
+        if local is None:
             from skinrender.batch.dask_runner import DaskExecutor
 
             executor = DaskExecutor(scheduler, job_timeout)
         else:
-            from skinrender.batch.local import LocalExecutor
-
-            executor = LocalExecutor(count, job_timeout)
+            executor = local
+            local.add_workers(count - 1)
         try:
             with executor:  # on an interruption its workers unwind: their writers remove their temporaries
                 _execute(executor, tasks, joins, retries, outcomes, display)
@@ -222,6 +242,8 @@ def run_batch(
                 remove_stale_locks(folder)
         finally:
             discard_chunks(joins)
+    elif local is not None:
+        local.close(wait=False)  # nothing to render (every job failed to plan, or was kept)
     display.close()
     report = BatchReport(manifest, jobs, outcomes, seconds=time.perf_counter() - started)
     if gallery is not None:
@@ -229,6 +251,12 @@ def run_batch(
 
         write_batch_gallery(report, gallery, overwrite=existing == "overwrite")
     return report
+
+
+def _start_local_worker(job_timeout: float | None) -> LocalExecutor:
+    from skinrender.batch.local import LocalExecutor
+
+    return LocalExecutor(1, job_timeout)
 
 
 def cores() -> int:
@@ -243,16 +271,34 @@ def local_workers(workers: int | None, tasks: list[RenderTask]) -> tuple[int, st
 
     Each worker holds a GL context and a model, so more workers than cores only compete for them,
     and more than there are groups of work (:func:`~skinrender.batch.work.group_by_model`) idle.
+    Each also pays its start-up before its first frame (WORKER_START_SECONDS), which only work it
+    takes off the others can repay: so no more workers than :func:`work_seconds` holds start-ups,
+    and one when the whole batch is smaller than one start-up.
     """
     machine = cores()
     wanted = workers or machine
     groups = len(group_by_model(tasks, min(wanted, machine)))
-    count = max(1, min(wanted, machine, groups))
+    work = work_seconds(tasks)
+    worth = max(1, int(work / WORKER_START_SECONDS))
+    count = max(1, min(wanted, machine, groups, worth))
     if workers is None or count == workers:
         return count, None
     cores_text = f"{machine} core" + "s" * (machine != 1)
     groups_text = f"{groups} job group" + "s" * (groups != 1)
-    return count, f"--workers {workers} lowered to {count} ({cores_text}, {groups_text})"
+    work_text = (
+        f", about {work:.1f} s of work for {WORKER_START_SECONDS:g} s of start-up per worker"
+        if worth < min(wanted, machine, groups)
+        else ""
+    )
+    return count, f"--workers {workers} lowered to {count} ({cores_text}, {groups_text}{work_text})"
+
+
+def work_seconds(tasks: list[RenderTask]) -> float:
+    """A rough estimate of the seconds one warm worker takes for ``tasks``: JOB_SECONDS per task
+    (model, camera, writer) and PIXEL_SECONDS per pixel of each frame (render, readback, encode)."""
+    return sum(
+        JOB_SECONDS + task.frames * task.render.image.width * task.render.image.height * PIXEL_SECONDS for task in tasks
+    )
 
 
 def discard_chunks(joins: dict[int, JoinTask]) -> None:

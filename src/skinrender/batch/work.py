@@ -15,6 +15,7 @@ from skinrender.job import RenderJob
 # frames so that no long job that used to finish is cut short (a stuck one still ends).
 TIMEOUT_BASE_SECONDS = 600.0
 TIMEOUT_SECONDS_PER_FRAME = 30.0
+PIECES_PER_WORKER = 3  # groups per worker that group_by_model aims for, where a model's items allow
 
 
 @dataclass(frozen=True)
@@ -124,18 +125,26 @@ def time_allowed(item: WorkItem, job_timeout: float | None) -> float:
 def group_by_model(items: Sequence[WorkItem], workers: int) -> list[list[WorkItem]]:
     """Groups that a worker runs one after another, loading each group's model once.
 
-    One group per model, largest first; while there are fewer groups than workers, the largest
-    group is halved, so the chunks of a single long job still spread over every worker.
+    One group per model; with several workers, while there are fewer than PIECES_PER_WORKER
+    groups per worker, the largest group is halved: the jobs (or chunks) of a few long models
+    spread over every worker, and a worker that finishes early takes another piece instead of
+    idling while another still holds a queue. Models come largest first, each model's pieces
+    together, so a worker that takes two pieces of a model in a row loads it once.
     """
     by_model: dict[str | None, list[WorkItem]] = {}
     for item in items:
         by_model.setdefault(item.model, []).append(item)
-    groups = list(by_model.values())
-    while len(groups) < workers:
-        biggest = max(groups, key=len, default=[])
+    pieces = {model: [group] for model, group in by_model.items()}
+    wanted = workers * PIECES_PER_WORKER if workers > 1 else 1
+    while sum(len(p) for p in pieces.values()) < wanted:
+        model, biggest = max(
+            ((m, g) for m, groups in pieces.items() for g in groups), key=lambda mg: len(mg[1]), default=(None, [])
+        )
         if len(biggest) < 2:
             break
-        groups.remove(biggest)
         half = len(biggest) // 2
-        groups += [biggest[:half], biggest[half:]]
-    return sorted(groups, key=lambda g: -sum(item.frames for item in g))
+        at = next(i for i, g in enumerate(pieces[model]) if g is biggest)
+        pieces[model][at : at + 1] = [biggest[:half], biggest[half:]]
+    frames = {model: sum(item.frames for item in group) for model, group in by_model.items()}
+    order = sorted(pieces, key=lambda model: -frames[model])
+    return [piece for model in order for piece in sorted(pieces[model], key=lambda g: -sum(i.frames for i in g))]
