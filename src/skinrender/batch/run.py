@@ -24,10 +24,13 @@ if TYPE_CHECKING:
     from skinrender.batch.dask_runner import DaskExecutor
     from skinrender.batch.local import LocalExecutor
 
-# What the default worker count weighs (local_workers), measured on the 2-core llvmpipe machine of
-# benchmarks/RESULTS.md: a worker's start-up before its first frame (process, imports, GL context,
-# the first frame's shader code), a job's own set-up, and a frame's cost per pixel (512x512 lit:
-# about 0.05 s). Rough on purpose: they decide between one worker and more, not a schedule.
+# What the worker count weighs (local_workers), measured on the 2-core llvmpipe machine of
+# benchmarks/RESULTS.md: what one more worker costs before it repays anything (its process,
+# imports and GL context, and the shader code it compiles again for every model: llvmpipe, which
+# already renders with every core, compiles per process), a job's own set-up, and a frame's cost
+# per pixel (512x512 lit: about 0.05 s). On that machine a second worker was slower than one on
+# batches of 12 and 48 stills (benchmarks/bench_batch.py): a start-up of 4 s keeps such batches
+# on one worker. Rough on purpose: they decide between one worker and more, not a schedule.
 WORKER_START_SECONDS = 4.0
 JOB_SECONDS = 0.1
 PIXEL_SECONDS = 2e-7

@@ -7,14 +7,16 @@ import moderngl
 from skinrender.renderer.backends import create_context, gl_info
 from skinrender.renderer.renderer import Renderer
 from skinrender.renderer.scene import RenderSettings
+from skinrender.renderer.shaders import ProgramCache
 
 
 class RenderDevice:
     """A GL context on ``backend`` (and EGL ``device``), created on first use; a context manager.
 
     :meth:`renderer` keeps the last renderer it made: the next job with the same settings (a
-    batch worker's next chunk or clip) reuses it, with its compiled programs and, for the same
-    model, its uploaded meshes.
+    batch worker's next chunk or clip) reuses it, with, for the same model, its uploaded meshes.
+    Compiled programs belong to the device: a renderer of other settings finds those it shares
+    compiled already.
     """
 
     def __init__(self, backend: str = "auto", device: int | None = None) -> None:
@@ -22,6 +24,7 @@ class RenderDevice:
         self.device = device
         self._ctx: moderngl.Context | None = None
         self._renderer: Renderer | None = None
+        self._programs: ProgramCache | None = None
 
     def __enter__(self) -> RenderDevice:
         return self
@@ -44,7 +47,9 @@ class RenderDevice:
         if self._renderer is not None and self._renderer.settings == settings:
             return self._renderer
         self._release_renderer()
-        self._renderer = Renderer(self.ctx, settings)
+        if self._programs is None:
+            self._programs = ProgramCache(self.ctx)
+        self._renderer = Renderer(self.ctx, settings, self._programs)
         return self._renderer
 
     def _release_renderer(self) -> None:
@@ -55,6 +60,9 @@ class RenderDevice:
     def close(self) -> None:
         """Release the renderer and the context (safe to call twice)."""
         self._release_renderer()
+        if self._programs is not None:
+            self._programs.release()
+            self._programs = None
         if self._ctx is not None:
             self._ctx.release()
             self._ctx = None

@@ -62,10 +62,11 @@ class Renderer:
     """Offscreen renderer owning every GL resource it creates; use it as a context manager.
 
     Made by :meth:`skinrender.renderer.RenderDevice.renderer`, on the device's context, drawing as
-    ``settings`` say (:class:`~skinrender.renderer.scene.RenderSettings`).
+    ``settings`` say (:class:`~skinrender.renderer.scene.RenderSettings`), with the compiled
+    ``programs`` of that context (None: its own, released with it).
     """
 
-    def __init__(self, ctx: moderngl.Context, settings: RenderSettings) -> None:
+    def __init__(self, ctx: moderngl.Context, settings: RenderSettings, programs: ProgramCache | None = None) -> None:
         if settings.shade not in SHADE_MODES:
             raise OptionError(f"expected one of {', '.join(SHADE_MODES)}", option="shade", value=settings.shade)
         limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
@@ -81,7 +82,10 @@ class Renderer:
         self._ctx = ctx
         self.info = gl_info(ctx)  # backend and driver strings, for run reports
         self.timings = {"render": 0.0, "readback": 0.0}  # seconds, accumulated by render_many
-        self._programs = ProgramCache(ctx)
+        # The device's cache when it passes one: then a context compiles each program once, whatever
+        # renderers it makes (llvmpipe also JITs a program's code anew for each program object).
+        self._own_programs = programs is None
+        self._programs = ProgramCache(ctx) if programs is None else programs
         self._bound_programs: set[int] = set()
         self._meshes: list[GpuMesh] = []
         self._uploaded: Sequence[MeshData] | None = None
@@ -142,7 +146,8 @@ class Renderer:
         for owned in (self._ground, self._bones, self._joint_colors, self._environment):
             if owned is not None:
                 owned.release()
-        self._programs.release()
+        if self._own_programs:
+            self._programs.release()
         self._ring, self._feedback, self._ground, self._bones, self._joint_colors = [], None, None, None, None
         self._environment = None
 
