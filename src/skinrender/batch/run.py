@@ -229,13 +229,14 @@ def run_batch(
         display.job_finished(outcomes[index].error is not None)
     if tasks:
         executor: DaskExecutor | LocalExecutor
-        if local is None:
-            from skinrender.batch.dask_runner import DaskExecutor
-
-            executor = DaskExecutor(scheduler, job_timeout)
-        else:
+        if local is not None:
             executor = local
             local.add_workers(count - 1)
+        else:
+            from skinrender.batch.dask_runner import DaskExecutor
+
+            assert scheduler is not None  # no local worker is started only for a scheduler
+            executor = DaskExecutor(scheduler, job_timeout)
         try:
             with executor:  # on an interruption its workers unwind: their writers remove their temporaries
                 _execute(executor, tasks, joins, retries, outcomes, display)
