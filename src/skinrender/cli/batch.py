@@ -24,7 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--workers",
         type=int,
         default=None,
-        help="local worker processes, at most one per core and per group of jobs of one model (default: one per core)",
+        help="local worker processes, at most one per core, per group of jobs of one model, and as many as "
+        "the batch's estimated work repays the start-up of (default: one per core)",
     )
     parser.add_argument(
         "--scheduler", default=None, metavar="tcp://HOST:PORT", help="a running Dask scheduler (default: local workers)"
