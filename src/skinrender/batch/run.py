@@ -28,10 +28,11 @@ if TYPE_CHECKING:
 # benchmarks/RESULTS.md: what one more worker costs before it repays anything (its process,
 # imports and GL context, and the shader code it compiles again for every model: llvmpipe, which
 # already renders with every core, compiles per process), a job's own set-up, and a frame's cost
-# per pixel (512x512 lit: about 0.05 s). On that machine a second worker was slower than one on
-# batches of 12 and 48 stills (benchmarks/bench_batch.py): a start-up of 4 s keeps such batches
-# on one worker. Rough on purpose: they decide between one worker and more, not a schedule.
-WORKER_START_SECONDS = 4.0
+# per pixel (512x512 lit: about 0.05 s). There (benchmarks/bench_batch.py), 2 workers broke even
+# with 1 at about 1.8 s of estimated work (12 stills), lost up to 17 % at 1.5 s (10 Khronos
+# models) and won 12 % at 7.3 s (48 stills). Rough on purpose: they decide between one worker and
+# more, not a schedule.
+WORKER_START_SECONDS = 1.5
 JOB_SECONDS = 0.1
 PIXEL_SECONDS = 2e-7
 
