@@ -87,3 +87,8 @@ def test_the_builder_writes_the_file(tmp_path, capsys):
     assert f"wrote {out}" in capsys.readouterr().out
     with np.load(out, allow_pickle=False) as data:
         assert {"sh", "brdf_lut", "specular_0"} <= set(data.files)
+
+
+def test_the_file_is_package_data():
+    pyproject = (studio_light.packaged_path().parents[3] / "pyproject.toml").read_text()
+    assert '"data/*.npz"' in pyproject  # installed with the package, not only in the source tree
