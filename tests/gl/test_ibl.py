@@ -14,6 +14,7 @@ from skinrender.golden.compare import Thresholds, compare_images
 from skinrender.renderer.environment import equirect_directions
 from skinrender.renderer.film import FilmLook, tonemap
 from skinrender.renderer.lighting import Lighting
+from skinrender.renderer.prefilter import brdf_lut, brdf_row
 from skinrender.renderer.renderer import Renderer
 from skinrender.renderer.scene import (
     Draw,
@@ -254,3 +255,60 @@ def test_a_bad_environment_file_fails_when_the_renderer_is_made(gl_ctx, tmp_path
         Renderer(gl_ctx, RenderSettings(8, 8, shade="lit", lighting=missing))
     # Views that show data, not light, never read the environment.
     Renderer(gl_ctx, RenderSettings(8, 8, shade="unlit", lighting=missing)).release()
+
+
+@pytest.fixture(scope="module")
+def white_environment(tmp_path_factory):
+    """Radiance 1 from every direction: every prefiltered level and the irradiance are 1 too."""
+    path = tmp_path_factory.mktemp("env") / "white.exr"
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    OpenEXR.File(header, {"RGB": np.ones((64, 128, 3), np.float32)}).write(str(path))
+    return path
+
+
+def environment_fresnel(n_dot_v: float, roughness: float, f0: float, specular_weight: float = 1.0) -> float:
+    """The Khronos sample viewer's getIBLGGXFresnel (Fdez-Aguera 2019) in numpy, reading the
+    shipped BRDF table as the shader does: the roughness's row, linear between column centres."""
+    row = brdf_row(brdf_lut(), roughness)
+    centres = (np.arange(len(row)) + 0.5) / len(row)
+    scale, bias = (np.interp(n_dot_v, centres, row[:, k]) for k in (0, 1))
+    k_s = f0 + (max(1.0 - roughness, f0) - f0) * (1.0 - n_dot_v) ** 5
+    single = specular_weight * (k_s * scale + bias)
+    missing = 1.0 - (scale + bias)
+    average = specular_weight * (f0 + (1.0 - f0) / 21.0)
+    return single + missing * single * average / (1.0 - average * missing)
+
+
+@pytest.mark.parametrize("textured", [False, True], ids=["cube", "mip-chain"])
+def test_a_rough_white_metal_reflects_all_of_a_uniform_environment(gl_ctx, white_environment, textured):
+    # For F0 = 1 the multiple-scattering term adds back exactly what the single-scattering table
+    # misses: E = scale + bias, F_avg = 1, so FssEss + FmsEms = E + (1 - E) E / E = 1 at every n.v.
+    # A single-scattering split sum would show only E, about 0.5 at roughness 1 (less at grazing).
+    ball = sphere(MaterialData(base_color=(1.0, 1.0, 1.0, 1.0), metallic=1.0, roughness=1.0))
+    if textured:
+        ball = with_white_metallic_roughness_map(ball)
+    lighting = Lighting(environment=white_environment, lights=("environment",))
+    image = render(gl_ctx, [ball], lighting=lighting, film=LINEAR_NONE)
+    inside = np.hypot(*np.mgrid[-SIZE / 2 + 0.5 : SIZE / 2, -SIZE / 2 + 0.5 : SIZE / 2]) < RADIUS_PIXELS - 1
+    np.testing.assert_allclose(image[inside][:, :3], 1.0, atol=5e-3)
+
+
+@pytest.mark.parametrize("textured", [False, True], ids=["cube", "mip-chain"])
+@pytest.mark.parametrize("tilt", [60.0, 75.0, 84.0])
+def test_a_smooth_dielectric_takes_the_roughness_dependent_fresnel(gl_ctx, white_environment, tilt, textured):
+    # A black dielectric shows only its reflection: under radiance 1 the pixel is the Fresnel factor
+    # itself. A square at the image centre, turned by ``tilt`` about x, has n.v = cos(tilt) there
+    # (the camera looks along -z); its pixel must be the reference formula's, which at grazing
+    # angles lifts k_S from F0 towards max(1 - roughness, F0): a mirror's edge far brighter than
+    # the single-scattering F0 * scale + bias.
+    angle = np.radians(tilt)
+    turn = np.array([[1, 0, 0], [0, np.cos(angle), -np.sin(angle)], [0, np.sin(angle), np.cos(angle)]], np.float32)
+    corners = np.float32([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]) @ turn.T
+    material = MaterialData(base_color=(0.0, 0.0, 0.0, 1.0), roughness=0.0)
+    square = MeshData(corners, np.array([0, 1, 2, 0, 2, 3], np.uint32), material, normals=np.tile(turn[:, 2], (4, 1)))
+    if textured:
+        square = with_white_metallic_roughness_map(square)  # roughness 0 x 1, metallic 0 x 1
+    lighting = Lighting(environment=white_environment, lights=("environment",))
+    centre = render(gl_ctx, [square], lighting=lighting, film=LINEAR_NONE)[SIZE // 2 - 1 : SIZE // 2 + 1, SIZE // 2]
+    expected = environment_fresnel(np.cos(angle), 0.0, 0.04)
+    np.testing.assert_allclose(centre[:, :3], expected, rtol=1e-2, atol=2e-3)

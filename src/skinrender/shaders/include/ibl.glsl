@@ -51,3 +51,15 @@ vec2 environment_brdf(float n_dot_v, float roughness) {
     return texture(u_brdf_lut, vec2(n_dot_v, roughness)).rg;
 }
 #endif
+
+// The split sum's reflectance as the Khronos sample viewer's getIBLGGXFresnel (Fdez-Aguera 2019):
+// the roughness-dependent Fresnel, whose grazing limit max(1 - roughness, f0) fades with roughness,
+// plus the multiple-scattering energy the single-scattering table misses (a white metal at roughness
+// 1 reflects all its light, not the table's single-bounce albedo). brdf: environment_brdf's (x, y).
+vec3 environment_fresnel(float n_dot_v, float roughness, vec3 f0, float specular_weight, vec2 brdf) {
+    vec3 grazing = max(vec3(1.0 - roughness), f0) - f0;
+    vec3 single = specular_weight * ((f0 + grazing * pow(1.0 - n_dot_v, 5.0)) * brdf.x + brdf.y);
+    float missing = 1.0 - (brdf.x + brdf.y);
+    vec3 average = specular_weight * (f0 + (1.0 - f0) / 21.0);
+    return single + missing * single * average / (1.0 - average * missing);
+}

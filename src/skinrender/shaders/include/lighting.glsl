@@ -47,7 +47,7 @@ vec3 light_contribution(vec3 n, vec3 v, vec3 l, vec3 radiance, vec3 base_color, 
 // specular_weight: the dielectric reflectance (0.04 and 1 by default, KHR_materials_specular /
 // _ior). The environment's light follows the Khronos sample viewer's split sum: a dielectric
 // mixes irradiance-lit diffuse and the prefiltered reflection by its directional Fresnel, a metal
-// tints the reflection; occlusion (1 = open) darkens that indirect light only, never the key.
+// tints the reflection, both with environment_fresnel's multiple scattering; occlusion (1 = open) darkens that indirect light only, never the key.
 // irradiance: environment_irradiance(n), or the vertex stage's where it gave it.
 vec3 studio_lighting(vec3 n, vec3 v, vec3 base_color, float metallic, float roughness, vec3 f0,
                      float specular_weight, float occlusion, vec3 irradiance) {
@@ -58,10 +58,12 @@ vec3 studio_lighting(vec3 n, vec3 v, vec3 base_color, float metallic, float roug
     vec3 direct = light_contribution(n, v, KEY_DIRECTION, KEY_RADIANCE, base_color, metallic, f0, specular_weight,
                                      alpha);
 #endif
-    vec2 brdf = environment_brdf(max(dot(n, v), 0.0), roughness);
+    float n_dot_v = max(dot(n, v), 0.0);
+    vec2 brdf = environment_brdf(n_dot_v, roughness);
     vec3 reflection = environment_radiance(reflect(-v, n), roughness);
-    vec3 dielectric = mix(base_color * irradiance, reflection, specular_weight * (f0 * brdf.x + brdf.y));
-    vec3 metal = reflection * (base_color * brdf.x + brdf.y);
+    vec3 dielectric = mix(base_color * irradiance, reflection,
+                          environment_fresnel(n_dot_v, roughness, f0, specular_weight, brdf));
+    vec3 metal = reflection * environment_fresnel(n_dot_v, roughness, base_color, 1.0, brdf);
     return direct + occlusion * mix(dielectric, metal, metallic);
 }
 
