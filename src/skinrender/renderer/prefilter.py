@@ -310,8 +310,9 @@ def compute_brdf_lut(size: int = LUT_SIZE, samples: int = LUT_SAMPLES) -> np.nda
     """(size, size, 2) float32: [roughness row, n.v column] -> (scale, bias) of F0 in the split sum.
 
     Texel (j, i) is at n.v = (i + 0.5) / size and roughness = (j + 0.5) / size, so a bilinear
-    lookup at (n.v, roughness) reads the table at exactly those values. Specular reflectance of
-    the environment = prefiltered radiance * (F0 * scale + bias).
+    lookup at (n.v, roughness) reads the table at exactly those values. The environment's single-
+    scattering reflectance is F0 * scale + bias; the shader's ``environment_fresnel`` (ibl.glsl)
+    adds the roughness-dependent Fresnel and the multiple scattering (Fdez-Aguera 2019) from it.
     """
     centres = (np.arange(size) + 0.5) / size
     # A loop over rows (roughness): each covers every n.v and every sample at once.

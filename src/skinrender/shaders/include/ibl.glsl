@@ -33,7 +33,7 @@ vec3 environment_radiance(vec3 r, float roughness) {
 }
 #endif
 
-// The split sum's second factor: specular reflectance = F0 * x + y.
+// The split sum's second factor: single-scattering reflectance = F0 * x + y (environment_fresnel's input).
 #ifdef CONSTANT_ROUGHNESS
 // The table's row for the draw's roughness (ibl.py), filtered here as the texture unit would:
 // linear between column centres, clamped at the ends. Cheaper than a texture fetch on llvmpipe.

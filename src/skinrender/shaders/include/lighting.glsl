@@ -47,7 +47,8 @@ vec3 light_contribution(vec3 n, vec3 v, vec3 l, vec3 radiance, vec3 base_color, 
 // specular_weight: the dielectric reflectance (0.04 and 1 by default, KHR_materials_specular /
 // _ior). The environment's light follows the Khronos sample viewer's split sum: a dielectric
 // mixes irradiance-lit diffuse and the prefiltered reflection by its directional Fresnel, a metal
-// tints the reflection, both with environment_fresnel's multiple scattering; occlusion (1 = open) darkens that indirect light only, never the key.
+// tints the reflection (both environment_fresnel's, multiple scattering included); occlusion
+// (1 = open) darkens that indirect light only, never the key.
 // irradiance: environment_irradiance(n), or the vertex stage's where it gave it.
 vec3 studio_lighting(vec3 n, vec3 v, vec3 base_color, float metallic, float roughness, vec3 f0,
                      float specular_weight, float occlusion, vec3 irradiance) {
