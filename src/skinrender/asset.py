@@ -184,10 +184,13 @@ class Material:
 @dataclass(frozen=True)
 class Image:
     """pixels : (H, W, 4) uint8, as stored in the file (sRGB for colour textures), row 0 at the top;
-    (0, 0, 4) for an image that textures name but never read (it is not decoded)."""
+    (0, 0, 4) for an image that textures name but never read, or a KTX2 image loaded only to be
+    described (neither is decoded); ``ktx2`` is then what its header says (e.g. ``"KTX2 64x64, 1 level,
+    ETC1S"``), "" for any other image."""
 
     name: str
     pixels: np.ndarray
+    ktx2: str = ""
 
 
 @dataclass(frozen=True)

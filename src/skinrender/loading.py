@@ -15,14 +15,15 @@ from skinrender.limits import Limits
 __all__ = ["dancer_path", "load_clip_source", "load_model", "model_label"]
 
 
-def load_model(model: str | None, limits: Limits | None = None) -> Asset:
+def load_model(model: str | None, limits: Limits | None = None, ktx2: bool = False) -> Asset:
     """Load ``model``, or the embedded dancer when it is None. A ``.bvh`` file is the generated
-    figure of its joints (:func:`skinrender.bvh.figure_asset`), playing its motion."""
+    figure of its joints (:func:`skinrender.bvh.figure_asset`), playing its motion. ``ktx2``: see
+    :func:`skinrender.gltf.load_asset`."""
     if model is not None:
         if is_bvh(model):
             limits = Limits() if limits is None else limits
             return figure_asset(load_bvh(model, limits), limits)
-        return load_asset(model, limits=limits)
+        return load_asset(model, limits=limits, ktx2=ktx2)
     with dancer_path() as path:
         return load_asset(path, limits=limits)
 

@@ -68,8 +68,9 @@ def test_required_basisu_is_refused_by_name(tmp_path):
             ["KHR_texture_basisu"],
         )
     assert str(info.value).endswith(
-        "requires extension 'KHR_texture_basisu', which skinrender does not support: "
-        "its KTX2 images cannot be decoded; re-export with PNG, JPEG or WebP textures"
+        "requires extension 'KHR_texture_basisu', which skinrender does not support: textures[0] (images[0]) "
+        "is KTX2 (Basis Universal) and cannot be decoded; re-export with PNG, JPEG or WebP textures "
+        "(`skinrender info` still describes the file)"
     )
     assert info.value.exit_code == 2
 

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from skinrender.loading import load_model, model_label
 
     job = RenderJob.from_options(given_options(args))
-    asset = load_model(job.model, job.limits)
+    asset = load_model(job.model, job.limits, ktx2=True)  # a KTX2 texture is described, with a warning
     info = describe(asset, model_label(asset, job.model))
     if job.model is not None and is_bvh(job.model):
         info["motion"] = describe_motion(read_bvh(job.model, job.limits))
@@ -112,12 +112,22 @@ def describe(asset: Asset, label: str) -> dict:
                         ("base_color", m.base_color_texture),
                         ("metallic_roughness", m.metallic_roughness_texture),
                         ("normal", m.normal_texture),
+                        ("occlusion", m.occlusion_texture),
                         ("emissive", m.emissive_texture),
                     )
                     if ref is not None
                 ],
             }
             for i, m in enumerate(asset.materials)
+        ],
+        "images": [
+            {
+                "index": i,
+                "name": image.name,
+                # "" for an image no texture reads (not decoded), else its size or what its KTX2 header says
+                "format": image.ktx2 or (f"{image.pixels.shape[1]}x{image.pixels.shape[0]}" if image.pixels.size else ""),
+            }
+            for i, image in enumerate(asset.images)
         ],
         "bounds": rest_bounds(asset),
         "meshes": [
@@ -224,6 +234,9 @@ def format_text(info: dict) -> str:
         + (f", textures: {', '.join(m['textures'])}" if m["textures"] else "")
         for m in info["materials"]
     ] or ["  (none)"]
+    if info["images"]:
+        lines.append(f"images ({len(info['images'])}):")
+    lines += [f"  {i['index']:<3d} {i['name']:<28s} {i['format'] or '(not read)'}" for i in info["images"]]
     bounds = info["bounds"]
     if bounds is not None:
         shown = {key: ", ".join(f"{v:.4g}" for v in bounds[key]) for key in ("min", "max", "size")}

@@ -10,7 +10,14 @@ import numpy as np
 from skinrender.asset import Image, Material, Mesh, TextureRef, frozen_array
 from skinrender.errors import GltfLoadError
 from skinrender.gltf.document import Document, read_uri
-from skinrender.gltf.texture_sources import KTX2_MAGIC, refuse_ktx2, texture_source, unread_images, webp_images
+from skinrender.gltf.texture_sources import (
+    KTX2_MAGIC,
+    ktx2_summary,
+    refuse_ktx2,
+    texture_source,
+    unread_images,
+    webp_images,
+)
 from skinrender.image_decode import open_image, read_pixels
 from skinrender.limits import Limits, check_limit
 
@@ -21,9 +28,10 @@ TEXCOORD_SETS = 2  # the shaders read TEXCOORD_0 and TEXCOORD_1
 TEXTURE_FORMATS = ("PNG", "JPEG")  # glTF's image/png and image/jpeg; WebP only through EXT_texture_webp
 
 
-def build_materials(root: dict, warnings: list[str]) -> tuple[Material, ...]:
+def build_materials(root: dict, warnings: list[str], ktx2: bool = False) -> tuple[Material, ...]:
     """Build every material: the core inputs plus KHR_materials_unlit, _emissive_strength, _ior and
-    _specular, with KHR_texture_transform on any texture."""
+    _specular, with KHR_texture_transform on any texture (with ``ktx2``, a texture whose only
+    source is KHR_texture_basisu's refers to that image, to be described)."""
     out = []
     for i, mat in enumerate(root.get("materials", [])):
         where = f"materials[{i}]"
@@ -32,7 +40,7 @@ def build_materials(root: dict, warnings: list[str]) -> tuple[Material, ...]:
         specular = extensions.get("KHR_materials_specular", {})
 
         def texture(info: dict | None, path: str, scale: float = 1.0, where: str = where) -> TextureRef | None:
-            return _texture_ref(root, info, f"{where}.{path}", warnings, scale)
+            return _texture_ref(root, info, f"{where}.{path}", warnings, scale, ktx2)
 
         normal, occlusion = mat.get("normalTexture"), mat.get("occlusionTexture")
         out.append(
@@ -99,11 +107,13 @@ def _floats(values) -> tuple:
     return tuple(float(x) for x in values)
 
 
-def _texture_ref(root: dict, info: dict | None, where: str, warnings: list[str], scale: float) -> TextureRef | None:
+def _texture_ref(
+    root: dict, info: dict | None, where: str, warnings: list[str], scale: float, ktx2: bool
+) -> TextureRef | None:
     if info is None:
         return None
     texture = root["textures"][info["index"]]
-    source = texture_source(texture)
+    source = texture_source(texture, ktx2)
     if source is None:
         warnings.append(f"{where}: textures[{info['index']}] has no source image skinrender can read; ignored")
         return None
@@ -129,16 +139,20 @@ def _texture_ref(root: dict, info: dict | None, where: str, warnings: list[str],
     )
 
 
-def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[Image, ...]:
+def build_images(
+    doc: Document, buffers: list[bytes], limits: Limits, ktx2: list[str] | None = None
+) -> tuple[Image, ...]:
     """Decode every image to (H, W, 4) uint8; any decoding failure is a GltfLoadError naming images[i].
 
     Images that textures name but never read (a fallback behind EXT_texture_webp, the KTX2 of
     KHR_texture_basisu) are not decoded: their pixels are (0, 0, 4).
     Images with the same source (bufferView or uri) are decoded once and share the pixels; the
     pixels of all distinct sources together are bounded by ``max_texture_pixels_total``.
+    With ``ktx2`` (a list of warnings), KTX2 images are described, not refused: each gets
+    :attr:`Image.ktx2`, and one that a texture reads (it has no fallback) a warning there.
     """
     root = doc.json
-    unread, webp = unread_images(root), webp_images(root)
+    unread, webp = unread_images(root, ktx2 is not None), webp_images(root)
     out = []
     decoded: dict[tuple[str, object], np.ndarray] = {}
     total = 0
@@ -146,8 +160,9 @@ def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[I
         where = f"images[{i}]"
         uri = image.get("uri")
         name = image.get("name") or (os.path.basename(uri) if uri and not uri.startswith("data:") else f"image_{i}")
-        if i in unread:
-            out.append(Image(name, frozen_array(np.zeros((0, 0, 4), np.uint8))))
+        empty = frozen_array(np.zeros((0, 0, 4), np.uint8))
+        if i in unread and ktx2 is None:
+            out.append(Image(name, empty))
             continue
         source = ("bufferView", image["bufferView"]) if "bufferView" in image else ("uri", image.get("uri"))
         if source in decoded:
@@ -161,6 +176,15 @@ def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[I
             data = read_uri(doc, image["uri"], f"{where}.uri", limits)
         else:
             raise GltfLoadError(doc.path, f"{where}: has neither a uri nor a bufferView")
+        if ktx2 is not None and data.startswith(KTX2_MAGIC):
+            summary = ktx2_summary(data)
+            out.append(Image(name, empty, summary))
+            if i not in unread:  # a texture reads it: there is no fallback to render instead
+                ktx2.append(f"{where}: {summary} (KHR_texture_basisu) cannot be decoded: render refuses it")
+            continue
+        if i in unread:
+            out.append(Image(name, empty))
+            continue
         formats = TEXTURE_FORMATS + (("WEBP",) if i in webp else ())
         pixels = frozen_array(_decode(doc.path, where, data, formats, limits))
         total += pixels.shape[0] * pixels.shape[1]

@@ -32,13 +32,15 @@ from skinrender.limits import Limits
 __all__ = ["load_asset"]
 
 
-def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asset:
+def load_asset(path: str | os.PathLike, *, limits: Limits | None = None, ktx2: bool = False) -> Asset:
     """Load and validate a glTF 2.0 file (.glb, .gltf with files beside it, or embedded .gltf).
 
     Parameters
     ----------
     path : the file; its format is sniffed from the first bytes, not the extension
     limits : resource limits; ``Limits()`` when omitted
+    ktx2 : describe KTX2 (KHR_texture_basisu) images from their headers, with a warning, instead
+        of refusing them (for ``info``: they are not decoded, so the asset cannot be rendered)
 
     Raises
     ------
@@ -50,7 +52,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
     issues = validate(root)
     if issues:
         raise GltfValidationError(doc.path, issues)
-    warnings = check_extensions(root, doc.path)
+    warnings = check_extensions(root, doc.path, ktx2)
     check_limits(root, doc.path, limits)
     buffers = _load_buffers(doc, limits)
     root, buffers = decode_meshopt_views(root, buffers, doc.path, limits)
@@ -73,7 +75,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         for inst in instances:
             if inst.skin is not None:
                 bound.setdefault(inst.mesh, []).append((inst.skin, len(skins[inst.skin].joints)))
-        materials = build_materials(root, warnings)
+        materials = build_materials(root, warnings, ktx2)
         meshes = build_meshes(root, reader, bound, issues, warnings)
         clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
         lights = build_lights(root, nodes, warnings)
@@ -81,6 +83,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         raise GltfValidationError(doc.path, issues)
     warnings += missing_texcoord_warnings(meshes, materials)
     meshes = with_generated_tangents(meshes, materials)  # on sound data only: indices in range, all finite
+    images = build_images(doc, buffers, limits, warnings if ktx2 else None)
     return Asset(
         path=doc.path,
         nodes=nodes,
@@ -88,7 +91,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         skins=skins,
         instances=instances,
         materials=materials,
-        images=build_images(doc, buffers, limits),
+        images=images,
         clips=clips,
         lights=lights,
         extensions_used=tuple(root.get("extensionsUsed", [])),

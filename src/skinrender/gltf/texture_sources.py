@@ -2,10 +2,13 @@
 
 A texture may name an image in an extension and keep a PNG/JPEG ``source`` as the fallback for
 clients without it. WebP is decoded (Pillow), so its source wins. KTX2 (Basis Universal) is not:
-the fallback is used, and an image that is KTX2 and must be read is refused by name.
+the fallback is used, and an image that is KTX2 and must be read is refused by name. ``info`` only
+describes a model, so there a KTX2 image is described from its header (:func:`ktx2_summary`).
 """
 
 from __future__ import annotations
+
+import struct
 
 from skinrender.errors import UnsupportedFeatureError
 from skinrender.gltf.schema import Issues, Obj, Ref
@@ -14,6 +17,7 @@ __all__ = [
     "BASISU",
     "KTX2_MAGIC",
     "WEBP",
+    "ktx2_summary",
     "refuse_ktx2",
     "texture_source",
     "texture_source_issues",
@@ -32,11 +36,16 @@ def _extensions(texture: dict) -> dict:
     return extensions if isinstance(extensions, dict) else {}
 
 
-def texture_source(texture: dict) -> int | None:
-    """The image index a texture reads: its EXT_texture_webp source, else ``source``, else None."""
-    webp = _extensions(texture).get(WEBP)
+def texture_source(texture: dict, ktx2: bool = False) -> int | None:
+    """The image index a texture reads: its EXT_texture_webp source, else ``source``, else (with
+    ``ktx2``, when the KTX2 image is only described) its KHR_texture_basisu source, else None."""
+    extensions = _extensions(texture)
+    webp = extensions.get(WEBP)
     if isinstance(webp, dict) and "source" in webp:
         return webp["source"]
+    basisu = extensions.get(BASISU)
+    if ktx2 and "source" not in texture and isinstance(basisu, dict):
+        return basisu.get("source")
     return texture.get("source")
 
 
@@ -51,10 +60,11 @@ def texture_source_issues(root: dict) -> Issues:
     return issues
 
 
-def unread_images(root: dict) -> set[int]:
+def unread_images(root: dict, ktx2: bool = False) -> set[int]:
     """Images that textures name but never read: KHR_texture_basisu sources and fallbacks behind a WebP source.
 
-    They are not decoded (every other image is, so a broken one is still reported).
+    They are not decoded (every other image is, so a broken one is still reported). ``ktx2``: see
+    :func:`texture_source`.
     """
     named, read = set(), set()
     for texture in root.get("textures", []):
@@ -64,7 +74,7 @@ def unread_images(root: dict) -> set[int]:
                 named.add(ext["source"])
         if "source" in texture:
             named.add(texture["source"])
-        source = texture_source(texture)
+        source = texture_source(texture, ktx2)
         if source is not None:
             read.add(source)
     return named - read
@@ -79,6 +89,23 @@ def webp_images(root: dict) -> set[int]:
         if isinstance(ext, dict) and "source" in ext:
             found.add(ext["source"])
     return found
+
+
+# The KTX2 header after the identifier: vkFormat, typeSize, pixelWidth, pixelHeight, pixelDepth,
+# layerCount, faceCount, levelCount, supercompressionScheme (KTX 2.0 specification, section 3).
+KTX2_HEADER = struct.Struct("<9I")
+BASIS_LZ = 1  # supercompressionScheme of ETC1S; UASTC has vkFormat 0 (undefined) and no BasisLZ
+
+
+def ktx2_summary(data: bytes) -> str:
+    """What the header of the KTX2 image ``data`` says: size, levels and codec, e.g.
+    ``"KTX2 64x64, 1 level, ETC1S"``; ``"KTX2, header truncated"`` when it is short."""
+    if len(data) < len(KTX2_MAGIC) + KTX2_HEADER.size:
+        return "KTX2, header truncated"
+    fmt, _, width, height, _, _, _, levels, scheme = KTX2_HEADER.unpack_from(data, len(KTX2_MAGIC))
+    codec = "ETC1S" if scheme == BASIS_LZ else "UASTC" if fmt == 0 else f"vkFormat {fmt}"
+    levels = max(levels, 1)  # 0 asks the reader to make the mipmaps: one level is stored
+    return f"KTX2 {width}x{height}, {levels} level{'s' if levels > 1 else ''}, {codec}"
 
 
 def refuse_ktx2(path: str, where: str) -> UnsupportedFeatureError:

@@ -35,7 +35,10 @@ SUPPORTED_EXTENSIONS = frozenset(
     }
 )
 # What to tell the user about a required extension that is refused, where there is more to say.
-REFUSAL_HINTS = {BASISU: "its KTX2 images cannot be decoded; re-export with PNG, JPEG or WebP textures"}
+REFUSAL_HINTS = {
+    BASISU: "KTX2 (Basis Universal) and cannot be decoded; re-export with PNG, JPEG or WebP textures "
+    "(`skinrender info` still describes the file)"
+}
 FLOAT = 5126
 ATTRIBUTE_TYPES = {
     "POSITION": ("VEC3",),
@@ -277,11 +280,16 @@ def _animation_issues(root: dict) -> Issues:
     return issues
 
 
-def check_extensions(root: dict, path: str) -> list[str]:
-    """Raise UnsupportedFeatureError for an unsupported extensionsRequired; return warnings for extensionsUsed."""
+def check_extensions(root: dict, path: str, ktx2: bool = False) -> list[str]:
+    """Raise UnsupportedFeatureError for an unsupported extensionsRequired; return warnings for extensionsUsed.
+
+    With ``ktx2`` (the model is only described) a required KHR_texture_basisu is a warning too.
+    """
     for name in root.get("extensionsRequired", []):
-        if name not in SUPPORTED_EXTENSIONS:
+        if name not in SUPPORTED_EXTENSIONS and not (ktx2 and name == BASISU):
             hint = f": {REFUSAL_HINTS[name]}" if name in REFUSAL_HINTS else ""
+            if name == BASISU:
+                hint = f": {basisu_textures(root)} {REFUSAL_HINTS[name]}"
             raise UnsupportedFeatureError(
                 f"{path}: requires extension {name!r}, which skinrender does not support{hint}"
             )
@@ -290,6 +298,16 @@ def check_extensions(root: dict, path: str) -> list[str]:
         for name in root.get("extensionsUsed", [])
         if name not in SUPPORTED_EXTENSIONS
     ]
+
+
+def basisu_textures(root: dict) -> str:
+    """``"textures[0] (images[2]) is"``: the textures with a KHR_texture_basisu source, for the refusal."""
+    named = [
+        f"textures[{t}] (images[{ext.get('source')}])"
+        for t, texture in enumerate(root.get("textures", []))
+        if isinstance(ext := (texture.get("extensions") or {}).get(BASISU), dict)
+    ]
+    return (", ".join(named) or "its textures") + (" is" if len(named) == 1 else " are")
 
 
 def check_limits(root: dict, path: str, limits: Limits) -> None:
