@@ -125,7 +125,8 @@ def describe(asset: Asset, label: str) -> dict:
                 "index": i,
                 "name": image.name,
                 # "" for an image no texture reads (not decoded), else its size or what its KTX2 header says
-                "format": image.ktx2 or (f"{image.pixels.shape[1]}x{image.pixels.shape[0]}" if image.pixels.size else ""),
+                "format": image.ktx2
+                or (f"{image.pixels.shape[1]}x{image.pixels.shape[0]}" if image.pixels.size else ""),
             }
             for i, image in enumerate(asset.images)
         ],
