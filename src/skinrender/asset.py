@@ -185,8 +185,8 @@ class Material:
 class Image:
     """pixels : (H, W, 4) uint8, as stored in the file (sRGB for colour textures), row 0 at the top;
     (0, 0, 4) for an image that textures name but never read, or a KTX2 image loaded only to be
-    described (neither is decoded); ``ktx2`` is then what its header says (e.g. ``"KTX2 64x64, 1 level,
-    ETC1S"``), "" for any other image."""
+    described (neither is decoded); ``ktx2`` is what a KTX2 image's header says (e.g. ``"KTX2 64x64,
+    1 level, ETC1S"``), "" for any other image."""
 
     name: str
     pixels: np.ndarray

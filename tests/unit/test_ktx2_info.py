@@ -1,5 +1,6 @@
-"""A KTX2-textured (KHR_texture_basisu) file: ``info`` describes it from the KTX2 headers (exit 0,
-with a warning), ``render`` refuses it in one line naming the texture; ``info`` lists occlusion."""
+"""A KTX2-textured (KHR_texture_basisu) file without the optional transcoder: ``info`` describes it
+from the KTX2 headers (exit 0, with a warning), ``render`` refuses it in one line naming the
+texture; ``info`` lists occlusion textures."""
 
 from __future__ import annotations
 
@@ -14,6 +15,12 @@ from tests.fixtures.textured import CHECKER, KTX2, ktx2_header, png, textured_qu
 
 ONLY_BASISU = {"extensions": {"KHR_texture_basisu": {"source": 0}}}
 BASISU = ["KHR_texture_basisu"]
+
+
+@pytest.fixture
+def no_decoder(monkeypatch):
+    """Load as where the optional KTX2 transcoder (opengl_basisu) is not installed."""
+    monkeypatch.setattr("skinrender.gltf.load.decoder", lambda: None)
 
 
 def save(tmp_path, images, texture, used, required, occlusion=True) -> str:
@@ -35,7 +42,7 @@ def test_the_ktx2_header_gives_size_levels_and_codec(header, summary):
     assert ktx2_summary(header) == summary
 
 
-def test_info_describes_a_file_that_requires_basisu(tmp_path, capsys):
+def test_info_describes_a_file_that_requires_basisu(tmp_path, capsys, no_decoder):
     path = save(tmp_path, [(ktx2_header(64, 32, 1, etc1s=True), "image/ktx2")], ONLY_BASISU, BASISU, BASISU)
     assert main(["info", path, "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
@@ -51,7 +58,7 @@ def test_info_describes_a_file_that_requires_basisu(tmp_path, capsys):
     assert "warning: images[0]: KTX2 64x32" in out
 
 
-def test_info_describes_a_basisu_image_behind_a_png_fallback_without_refusing(tmp_path, capsys):
+def test_info_describes_a_basisu_image_behind_a_png_fallback_without_refusing(tmp_path, capsys, no_decoder):
     path = save(
         tmp_path,
         [(ktx2_header(8, 8, 4, etc1s=False), "image/ktx2"), (png(CHECKER), "image/png")],
@@ -65,7 +72,7 @@ def test_info_describes_a_basisu_image_behind_a_png_fallback_without_refusing(tm
     assert not any("render refuses" in w for w in info["warnings"])  # render reads the PNG
 
 
-def test_render_refuses_basisu_in_one_line_naming_the_texture(tmp_path, capsys):
+def test_render_refuses_basisu_in_one_line_naming_the_texture(tmp_path, capsys, no_decoder):
     path = save(tmp_path, [(ktx2_header(64, 32, 1, etc1s=True), "image/ktx2")], ONLY_BASISU, BASISU, BASISU)
     assert main(["render", path, "--out", str(tmp_path / "a.png")]) == 2
     err = capsys.readouterr().err.strip()

@@ -1,4 +1,5 @@
-"""EXT_texture_webp is read before the fallback; KHR_texture_basisu (KTX2) falls back or is refused by name."""
+"""EXT_texture_webp is read before the fallback; KHR_texture_basisu (KTX2) falls back or, without the
+optional transcoder, is refused by name."""
 
 from __future__ import annotations
 
@@ -11,6 +12,12 @@ from skinrender.errors import GltfLoadError, GltfValidationError, UnsupportedFea
 from skinrender.gltf import load_asset
 
 OTHER = 255 - CHECKER  # a fallback that differs from the WebP everywhere
+
+
+@pytest.fixture
+def no_decoder(monkeypatch):
+    """Load as where the optional KTX2 transcoder (opengl_basisu) is not installed."""
+    monkeypatch.setattr("skinrender.gltf.load.decoder", lambda: None)
 
 
 def load(tmp_path, *args):
@@ -44,7 +51,7 @@ def test_required_webp_without_a_fallback_loads(tmp_path):
     np.testing.assert_array_equal(asset.images[asset.materials[0].base_color_texture.image].pixels[..., :3], CHECKER)
 
 
-def test_used_basisu_with_a_fallback_reads_the_fallback_with_one_warning(tmp_path):
+def test_used_basisu_with_a_fallback_reads_the_fallback_with_one_warning(tmp_path, no_decoder):
     asset = load(
         tmp_path,
         [(KTX2, "image/ktx2"), (png(CHECKER), "image/png")],
@@ -58,7 +65,7 @@ def test_used_basisu_with_a_fallback_reads_the_fallback_with_one_warning(tmp_pat
     assert asset.warnings == ("extensionsUsed: 'KHR_texture_basisu' is not supported and is ignored",)
 
 
-def test_required_basisu_is_refused_by_name(tmp_path):
+def test_required_basisu_is_refused_by_name(tmp_path, no_decoder):
     with pytest.raises(UnsupportedFeatureError) as info:
         load(
             tmp_path,
@@ -75,7 +82,7 @@ def test_required_basisu_is_refused_by_name(tmp_path):
     assert info.value.exit_code == 2
 
 
-def test_a_ktx2_image_a_texture_must_read_is_refused_naming_basisu(tmp_path):
+def test_a_ktx2_image_a_texture_must_read_is_refused_naming_basisu(tmp_path, no_decoder):
     with pytest.raises(
         UnsupportedFeatureError,
         match=r"images\[0\]: is a KTX2 \(Basis Universal\) image; skinrender does not "

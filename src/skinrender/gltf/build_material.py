@@ -10,6 +10,7 @@ import numpy as np
 from skinrender.asset import Image, Material, Mesh, TextureRef, frozen_array
 from skinrender.errors import GltfLoadError
 from skinrender.gltf.document import Document, read_uri
+from skinrender.gltf.ktx2 import decode_ktx2
 from skinrender.gltf.texture_sources import (
     KTX2_MAGIC,
     ktx2_summary,
@@ -140,7 +141,7 @@ def _texture_ref(
 
 
 def build_images(
-    doc: Document, buffers: list[bytes], limits: Limits, ktx2: list[str] | None = None
+    doc: Document, buffers: list[bytes], limits: Limits, basisu: str = "refuse", warnings: list[str] | None = None
 ) -> tuple[Image, ...]:
     """Decode every image to (H, W, 4) uint8; any decoding failure is a GltfLoadError naming images[i].
 
@@ -148,11 +149,13 @@ def build_images(
     KHR_texture_basisu) are not decoded: their pixels are (0, 0, 4).
     Images with the same source (bufferView or uri) are decoded once and share the pixels; the
     pixels of all distinct sources together are bounded by ``max_texture_pixels_total``.
-    With ``ktx2`` (a list of warnings), KTX2 images are described, not refused: each gets
-    :attr:`Image.ktx2`, and one that a texture reads (it has no fallback) a warning there.
+    ``basisu`` (see :func:`~skinrender.gltf.validate.check_extensions`): KTX2 images are refused,
+    decoded (:func:`~skinrender.gltf.ktx2.decode_ktx2`) or described: each then gets
+    :attr:`Image.ktx2`, and one that a texture reads (it has no fallback) a warning in ``warnings``.
     """
     root = doc.json
-    unread, webp = unread_images(root, ktx2 is not None), webp_images(root)
+    describe = basisu == "describe"
+    unread, webp = unread_images(root, basisu != "refuse"), webp_images(root)
     out = []
     decoded: dict[tuple[str, object], np.ndarray] = {}
     total = 0
@@ -161,7 +164,7 @@ def build_images(
         uri = image.get("uri")
         name = image.get("name") or (os.path.basename(uri) if uri and not uri.startswith("data:") else f"image_{i}")
         empty = frozen_array(np.zeros((0, 0, 4), np.uint8))
-        if i in unread and ktx2 is None:
+        if i in unread and not describe:
             out.append(Image(name, empty))
             continue
         source = ("bufferView", image["bufferView"]) if "bufferView" in image else ("uri", image.get("uri"))
@@ -176,21 +179,24 @@ def build_images(
             data = read_uri(doc, image["uri"], f"{where}.uri", limits)
         else:
             raise GltfLoadError(doc.path, f"{where}: has neither a uri nor a bufferView")
-        if ktx2 is not None and data.startswith(KTX2_MAGIC):
-            summary = ktx2_summary(data)
+        summary = ktx2_summary(data) if data.startswith(KTX2_MAGIC) else ""
+        if describe and summary:
             out.append(Image(name, empty, summary))
-            if i not in unread:  # a texture reads it: there is no fallback to render instead
-                ktx2.append(f"{where}: {summary} (KHR_texture_basisu) cannot be decoded: render refuses it")
+            if i not in unread and warnings is not None:  # a texture reads it: no fallback to render instead
+                warnings.append(f"{where}: {summary} (KHR_texture_basisu) cannot be decoded: render refuses it")
             continue
         if i in unread:
             out.append(Image(name, empty))
             continue
-        formats = TEXTURE_FORMATS + (("WEBP",) if i in webp else ())
-        pixels = frozen_array(_decode(doc.path, where, data, formats, limits))
+        if summary and basisu == "decode":
+            pixels = frozen_array(decode_ktx2(doc.path, where, data, limits))
+        else:
+            formats = TEXTURE_FORMATS + (("WEBP",) if i in webp else ())
+            pixels = frozen_array(_decode(doc.path, where, data, formats, limits))
         total += pixels.shape[0] * pixels.shape[1]
         check_limit(limits, "max_texture_pixels_total", total, doc.path, where, "decoded texture pixels in all")
         decoded[source] = pixels
-        out.append(Image(name, pixels))
+        out.append(Image(name, pixels, summary))
     return tuple(out)
 
 

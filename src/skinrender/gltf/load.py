@@ -25,6 +25,7 @@ from skinrender.gltf.build_nodes import build_nodes
 from skinrender.gltf.decode_draco import decode_draco
 from skinrender.gltf.decode_meshopt import decode_meshopt_views, is_fallback_buffer
 from skinrender.gltf.document import Document, read_document, read_uri
+from skinrender.gltf.ktx2 import decoder
 from skinrender.gltf.tangents import with_generated_tangents
 from skinrender.gltf.validate import check_extensions, check_limits, validate
 from skinrender.limits import Limits
@@ -39,8 +40,9 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None, ktx2: b
     ----------
     path : the file; its format is sniffed from the first bytes, not the extension
     limits : resource limits; ``Limits()`` when omitted
-    ktx2 : describe KTX2 (KHR_texture_basisu) images from their headers, with a warning, instead
-        of refusing them (for ``info``: they are not decoded, so the asset cannot be rendered)
+    ktx2 : without a KTX2 decoder (:mod:`skinrender.gltf.ktx2`), describe KHR_texture_basisu's
+        KTX2 images from their headers, with a warning, instead of refusing them (for ``info``:
+        they are not decoded, so the asset cannot be rendered); with one they are decoded anyway
 
     Raises
     ------
@@ -52,7 +54,8 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None, ktx2: b
     issues = validate(root)
     if issues:
         raise GltfValidationError(doc.path, issues)
-    warnings = check_extensions(root, doc.path, ktx2)
+    basisu = "decode" if decoder() is not None else "describe" if ktx2 else "refuse"
+    warnings = check_extensions(root, doc.path, basisu)
     check_limits(root, doc.path, limits)
     buffers = _load_buffers(doc, limits)
     root, buffers = decode_meshopt_views(root, buffers, doc.path, limits)
@@ -75,7 +78,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None, ktx2: b
         for inst in instances:
             if inst.skin is not None:
                 bound.setdefault(inst.mesh, []).append((inst.skin, len(skins[inst.skin].joints)))
-        materials = build_materials(root, warnings, ktx2)
+        materials = build_materials(root, warnings, basisu != "refuse")
         meshes = build_meshes(root, reader, bound, issues, warnings)
         clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
         lights = build_lights(root, nodes, warnings)
@@ -83,7 +86,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None, ktx2: b
         raise GltfValidationError(doc.path, issues)
     warnings += missing_texcoord_warnings(meshes, materials)
     meshes = with_generated_tangents(meshes, materials)  # on sound data only: indices in range, all finite
-    images = build_images(doc, buffers, limits, warnings if ktx2 else None)
+    images = build_images(doc, buffers, limits, basisu, warnings)
     return Asset(
         path=doc.path,
         nodes=nodes,

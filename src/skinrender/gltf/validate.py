@@ -280,13 +280,15 @@ def _animation_issues(root: dict) -> Issues:
     return issues
 
 
-def check_extensions(root: dict, path: str, ktx2: bool = False) -> list[str]:
+def check_extensions(root: dict, path: str, basisu: str = "refuse") -> list[str]:
     """Raise UnsupportedFeatureError for an unsupported extensionsRequired; return warnings for extensionsUsed.
 
-    With ``ktx2`` (the model is only described) a required KHR_texture_basisu is a warning too.
+    ``basisu`` is what is done with KHR_texture_basisu's KTX2 images: "refuse" them, "describe"
+    them (only a warning then, as for an extension used) or "decode" them (it is supported).
     """
+    supported = SUPPORTED_EXTENSIONS | ({BASISU} if basisu == "decode" else set())
     for name in root.get("extensionsRequired", []):
-        if name not in SUPPORTED_EXTENSIONS and not (ktx2 and name == BASISU):
+        if name not in supported and not (basisu == "describe" and name == BASISU):
             hint = f": {REFUSAL_HINTS[name]}" if name in REFUSAL_HINTS else ""
             if name == BASISU:
                 hint = f": {basisu_textures(root)} {REFUSAL_HINTS[name]}"
@@ -296,7 +298,7 @@ def check_extensions(root: dict, path: str, ktx2: bool = False) -> list[str]:
     return [
         f"extensionsUsed: {name!r} is not supported and is ignored"
         for name in root.get("extensionsUsed", [])
-        if name not in SUPPORTED_EXTENSIONS
+        if name not in supported
     ]
 
 
