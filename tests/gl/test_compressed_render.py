@@ -16,7 +16,7 @@ import pytest
 import skinrender
 from skinrender.golden.compare import Thresholds, compare_images
 from tests.fixtures import builders
-from tests.fixtures.textured import CHECKER, KTX2, png, textured_quad, webp
+from tests.fixtures.textured import CHECKER, GRADIENT, KTX2, png, textured_quad, webp
 
 pytestmark = pytest.mark.gl
 
@@ -106,6 +106,24 @@ def test_texture_variants_render_like_the_png(tmp_path, variant):
         frames.append(render(builders.save_dict(doc, blob, tmp_path, name, "glb"), None, 0.0, camera, "unlit"))
     assert_same_picture(*frames, 0.3)
     assert len(np.unique(frames[0][32, :, :3], axis=0)) >= 4  # the checker's columns show, not one flat colour
+
+
+@pytest.mark.parametrize("codec", ["etc1s", "uastc"])
+def test_a_ktx2_texture_renders_like_its_png_source(tmp_path, codec):
+    pytest.importorskip("opengl_basisu")  # the optional KTX2 transcoder
+    ktx2 = (Path(__file__).resolve().parents[1] / "fixtures" / "ktx2" / f"gradient_{codec}.ktx2").read_bytes()
+    camera = {"camera": (0.5, 0.5, 1.2), "target": (0.5, 0.5, 0.0)}
+    frames = []
+    for name, image in (("png", (png(GRADIENT), "image/png")), (codec, (ktx2, "image/ktx2"))):
+        texture = {"source": 0} if name == "png" else {"extensions": {"KHR_texture_basisu": {"source": 0}}}
+        used = [] if name == "png" else ["KHR_texture_basisu"]
+        doc, blob = textured_quad([image], texture, used, used)
+        frames.append(render(builders.save_dict(doc, blob, tmp_path, name, "glb"), None, 0.0, camera, "unlit"))
+    original, decoded = (frame.astype(np.float64) for frame in frames)
+    assert (np.abs(original - original[0, 0]).max(-1) > 16).mean() > 0.3  # the quad fills the frame
+    # within the codec's loss on the texture itself (ETC1S 32.2 dB, UASTC 39.4: test_ktx2_decode)
+    assert 10 * np.log10(255**2 / ((original - decoded) ** 2).mean()) >= {"etc1s": 30.0, "uastc": 36.0}[codec]
+    assert len(np.unique(frames[1][32, :, :3], axis=0)) >= 5  # the gradient shows, not one flat colour
 
 
 CESIUM_DRACO = KHRONOS / "khronos" / "CesiumMan-Draco" / "CesiumMan.gltf"

@@ -49,8 +49,8 @@ def test_info_describes_a_file_that_requires_basisu(tmp_path, capsys, no_decoder
     assert info["images"] == [{"index": 0, "name": "image_0", "format": "KTX2 64x32, 1 level, ETC1S"}]
     assert info["materials"][0]["textures"] == ["base_color", "occlusion"]
     assert (
-        "images[0]: KTX2 64x32, 1 level, ETC1S (KHR_texture_basisu) cannot be decoded: render refuses it"
-        in info["warnings"]
+        "images[0]: KTX2 64x32, 1 level, ETC1S (KHR_texture_basisu) cannot be decoded without the optional "
+        "transcoder (pip install 'skinrender[ktx2]'): render refuses it" in info["warnings"]
     )
     assert main(["info", path]) == 0
     out = capsys.readouterr().out
@@ -78,7 +78,7 @@ def test_render_refuses_basisu_in_one_line_naming_the_texture(tmp_path, capsys, 
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0
     assert "textures[0] (images[0]) is KTX2 (Basis Universal) and cannot be decoded" in err
-    assert "re-export with PNG, JPEG or WebP textures" in err
+    assert "pip install 'skinrender[ktx2]'" in err and "re-export with PNG, JPEG or WebP textures" in err
     assert not (tmp_path / "a.png").exists()
 
 

@@ -76,7 +76,8 @@ def test_required_basisu_is_refused_by_name(tmp_path, no_decoder):
         )
     assert str(info.value).endswith(
         "requires extension 'KHR_texture_basisu', which skinrender does not support: textures[0] (images[0]) "
-        "is KTX2 (Basis Universal) and cannot be decoded; re-export with PNG, JPEG or WebP textures "
+        "is KTX2 (Basis Universal) and cannot be decoded without the optional transcoder: install it "
+        "(pip install 'skinrender[ktx2]') or re-export with PNG, JPEG or WebP textures "
         "(`skinrender info` still describes the file)"
     )
     assert info.value.exit_code == 2

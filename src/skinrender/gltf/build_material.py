@@ -183,7 +183,10 @@ def build_images(
         if describe and summary:
             out.append(Image(name, empty, summary))
             if i not in unread and warnings is not None:  # a texture reads it: no fallback to render instead
-                warnings.append(f"{where}: {summary} (KHR_texture_basisu) cannot be decoded: render refuses it")
+                warnings.append(
+                    f"{where}: {summary} (KHR_texture_basisu) cannot be decoded without the optional "
+                    "transcoder (pip install 'skinrender[ktx2]'): render refuses it"
+                )
             continue
         if i in unread:
             out.append(Image(name, empty))

@@ -1,8 +1,9 @@
-"""Which image a texture reads: EXT_texture_webp before ``source``; KHR_texture_basisu never (KTX2 is refused).
+"""Which image a texture reads: EXT_texture_webp before ``source``; KHR_texture_basisu only without one.
 
 A texture may name an image in an extension and keep a PNG/JPEG ``source`` as the fallback for
-clients without it. WebP is decoded (Pillow), so its source wins. KTX2 (Basis Universal) is not:
-the fallback is used, and an image that is KTX2 and must be read is refused by name. ``info`` only
+clients without it. WebP is decoded (Pillow), so its source wins. A KTX2 (Basis Universal) image is
+lossy, so the fallback is preferred; without one it is decoded by the optional transcoder
+(:mod:`skinrender.gltf.ktx2`), or, where that is not installed, refused by name. ``info`` only
 describes a model, so there a KTX2 image is described from its header (:func:`ktx2_summary`).
 """
 
@@ -112,5 +113,6 @@ def refuse_ktx2(path: str, where: str) -> UnsupportedFeatureError:
     """The error for a KTX2 image that a texture must read."""
     return UnsupportedFeatureError(
         f"{path}: {where}: is a KTX2 (Basis Universal) image; skinrender does not support {BASISU} and cannot "
-        "decode it. Give the texture a PNG, JPEG or WebP source (the extension's fallback), or re-export with those"
+        "decode it without the optional transcoder: install it (pip install 'skinrender[ktx2]'), or give the "
+        "texture a PNG, JPEG or WebP source (the extension's fallback), or re-export with those"
     )

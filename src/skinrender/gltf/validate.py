@@ -36,7 +36,8 @@ SUPPORTED_EXTENSIONS = frozenset(
 )
 # What to tell the user about a required extension that is refused, where there is more to say.
 REFUSAL_HINTS = {
-    BASISU: "KTX2 (Basis Universal) and cannot be decoded; re-export with PNG, JPEG or WebP textures "
+    BASISU: "KTX2 (Basis Universal) and cannot be decoded without the optional transcoder: install it "
+    "(pip install 'skinrender[ktx2]') or re-export with PNG, JPEG or WebP textures "
     "(`skinrender info` still describes the file)"
 }
 FLOAT = 5126
