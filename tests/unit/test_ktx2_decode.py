@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from skinrender.cli import main
-from skinrender.errors import GltfLoadError, ResourceLimitError
+from skinrender.errors import GltfLoadError, ResourceLimitError, UnsupportedFeatureError
 from skinrender.gltf import load_asset
 from skinrender.limits import Limits
 from tests.fixtures import builders
@@ -74,3 +74,10 @@ def test_the_pixel_budget_is_checked_from_the_header_before_transcoding(tmp_path
         ResourceLimitError, match=r"images\[0\]: 1,024 pixels is more than the limit max_texture_pixels"
     ):
         load_asset(path, limits=Limits(max_texture_pixels=1000))
+
+
+def test_a_ktx2_image_under_a_core_source_is_refused_naming_the_extension(tmp_path):
+    data = (KTX2_FILES / "gradient_etc1s.ktx2").read_bytes()
+    doc, blob = textured_quad([(data, "image/ktx2")], {"source": 0}, [], [])
+    with pytest.raises(UnsupportedFeatureError, match=r"images\[0\]: is a KTX2 .* core source, which must be PNG"):
+        load_asset(builders.save_dict(doc, blob, tmp_path, "quad", "glb"))

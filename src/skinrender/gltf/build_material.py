@@ -12,12 +12,14 @@ from skinrender.errors import GltfLoadError
 from skinrender.gltf.document import Document, read_uri
 from skinrender.gltf.ktx2 import decode_ktx2
 from skinrender.gltf.texture_sources import (
+    BASISU,
     KTX2_MAGIC,
+    WEBP,
+    extension_images,
     ktx2_summary,
     refuse_ktx2,
     texture_source,
     unread_images,
-    webp_images,
 )
 from skinrender.image_decode import open_image, read_pixels
 from skinrender.limits import Limits, check_limit
@@ -155,7 +157,8 @@ def build_images(
     """
     root = doc.json
     describe = basisu == "describe"
-    unread, webp = unread_images(root, basisu != "refuse"), webp_images(root)
+    unread = unread_images(root, basisu != "refuse")
+    webp, ktx2_images = extension_images(root, WEBP), extension_images(root, BASISU)
     out = []
     decoded: dict[tuple[str, object], np.ndarray] = {}
     total = 0
@@ -191,11 +194,11 @@ def build_images(
         if i in unread:
             out.append(Image(name, empty))
             continue
-        if summary and basisu == "decode":
+        if summary and basisu == "decode" and i in ktx2_images:
             pixels = frozen_array(decode_ktx2(doc.path, where, data, limits))
         else:
             formats = TEXTURE_FORMATS + (("WEBP",) if i in webp else ())
-            pixels = frozen_array(_decode(doc.path, where, data, formats, limits))
+            pixels = frozen_array(_decode(doc.path, where, data, formats, limits, basisu == "decode"))
         total += pixels.shape[0] * pixels.shape[1]
         check_limit(limits, "max_texture_pixels_total", total, doc.path, where, "decoded texture pixels in all")
         decoded[source] = pixels
@@ -203,10 +206,12 @@ def build_images(
     return tuple(out)
 
 
-def _decode(path: str, where: str, data: bytes, formats: tuple[str, ...], limits: Limits) -> np.ndarray:
+def _decode(
+    path: str, where: str, data: bytes, formats: tuple[str, ...], limits: Limits, ktx2_decodes: bool
+) -> np.ndarray:
     # The header gives the size before any pixel is decoded, so a 100k x 100k PNG costs nothing.
     if data.startswith(KTX2_MAGIC):
-        raise refuse_ktx2(path, where)
+        raise refuse_ktx2(path, where, ktx2_decodes)
 
     def fail(reason: str) -> GltfLoadError:
         return GltfLoadError(path, f"{where}: {reason}")

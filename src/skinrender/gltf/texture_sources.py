@@ -18,12 +18,12 @@ __all__ = [
     "BASISU",
     "KTX2_MAGIC",
     "WEBP",
+    "extension_images",
     "ktx2_summary",
     "refuse_ktx2",
     "texture_source",
     "texture_source_issues",
     "unread_images",
-    "webp_images",
 ]
 
 WEBP = "EXT_texture_webp"
@@ -81,12 +81,12 @@ def unread_images(root: dict, ktx2: bool = False) -> set[int]:
     return named - read
 
 
-def webp_images(root: dict) -> set[int]:
-    """Images that an EXT_texture_webp source names: the only ones that may be WebP (core glTF
-    images are PNG or JPEG)."""
+def extension_images(root: dict, extension: str) -> set[int]:
+    """Images that the source of ``extension`` (WEBP, BASISU) names: the only ones that may be WebP,
+    or KTX2 (core glTF images are PNG or JPEG)."""
     found = set()
     for texture in root.get("textures", []):
-        ext = _extensions(texture).get(WEBP)
+        ext = _extensions(texture).get(extension)
         if isinstance(ext, dict) and "source" in ext:
             found.add(ext["source"])
     return found
@@ -109,8 +109,14 @@ def ktx2_summary(data: bytes) -> str:
     return f"KTX2 {width}x{height}, {levels} level{'s' if levels > 1 else ''}, {codec}"
 
 
-def refuse_ktx2(path: str, where: str) -> UnsupportedFeatureError:
-    """The error for a KTX2 image that a texture must read."""
+def refuse_ktx2(path: str, where: str, decodes: bool = False) -> UnsupportedFeatureError:
+    """The error for a KTX2 image that a texture must read; with ``decodes`` (the transcoder is
+    installed) it is read through a core ``source``, which glTF keeps for PNG and JPEG."""
+    if decodes:
+        return UnsupportedFeatureError(
+            f"{path}: {where}: is a KTX2 (Basis Universal) image named by a texture's core source, which must be "
+            f"PNG or JPEG; name it in the texture's {BASISU} extension instead"
+        )
     return UnsupportedFeatureError(
         f"{path}: {where}: is a KTX2 (Basis Universal) image; skinrender does not support {BASISU} and cannot "
         "decode it without the optional transcoder: install it (pip install 'skinrender[ktx2]'), or give the "
