@@ -10,7 +10,17 @@ import numpy as np
 from skinrender.asset import Image, Material, Mesh, TextureRef, frozen_array
 from skinrender.errors import GltfLoadError
 from skinrender.gltf.document import Document, read_uri
-from skinrender.gltf.texture_sources import KTX2_MAGIC, refuse_ktx2, texture_source, unread_images, webp_images
+from skinrender.gltf.ktx2 import decode_ktx2
+from skinrender.gltf.texture_sources import (
+    BASISU,
+    KTX2_MAGIC,
+    WEBP,
+    extension_images,
+    ktx2_summary,
+    refuse_ktx2,
+    texture_source,
+    unread_images,
+)
 from skinrender.image_decode import open_image, read_pixels
 from skinrender.limits import Limits, check_limit
 
@@ -21,9 +31,10 @@ TEXCOORD_SETS = 2  # the shaders read TEXCOORD_0 and TEXCOORD_1
 TEXTURE_FORMATS = ("PNG", "JPEG")  # glTF's image/png and image/jpeg; WebP only through EXT_texture_webp
 
 
-def build_materials(root: dict, warnings: list[str]) -> tuple[Material, ...]:
+def build_materials(root: dict, warnings: list[str], ktx2: bool = False) -> tuple[Material, ...]:
     """Build every material: the core inputs plus KHR_materials_unlit, _emissive_strength, _ior and
-    _specular, with KHR_texture_transform on any texture."""
+    _specular, with KHR_texture_transform on any texture (with ``ktx2``, a texture whose only
+    source is KHR_texture_basisu's refers to that image, to be described)."""
     out = []
     for i, mat in enumerate(root.get("materials", [])):
         where = f"materials[{i}]"
@@ -32,7 +43,7 @@ def build_materials(root: dict, warnings: list[str]) -> tuple[Material, ...]:
         specular = extensions.get("KHR_materials_specular", {})
 
         def texture(info: dict | None, path: str, scale: float = 1.0, where: str = where) -> TextureRef | None:
-            return _texture_ref(root, info, f"{where}.{path}", warnings, scale)
+            return _texture_ref(root, info, f"{where}.{path}", warnings, scale, ktx2)
 
         normal, occlusion = mat.get("normalTexture"), mat.get("occlusionTexture")
         out.append(
@@ -99,11 +110,13 @@ def _floats(values) -> tuple:
     return tuple(float(x) for x in values)
 
 
-def _texture_ref(root: dict, info: dict | None, where: str, warnings: list[str], scale: float) -> TextureRef | None:
+def _texture_ref(
+    root: dict, info: dict | None, where: str, warnings: list[str], scale: float, ktx2: bool
+) -> TextureRef | None:
     if info is None:
         return None
     texture = root["textures"][info["index"]]
-    source = texture_source(texture)
+    source = texture_source(texture, ktx2)
     if source is None:
         warnings.append(f"{where}: textures[{info['index']}] has no source image skinrender can read; ignored")
         return None
@@ -129,16 +142,23 @@ def _texture_ref(root: dict, info: dict | None, where: str, warnings: list[str],
     )
 
 
-def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[Image, ...]:
+def build_images(
+    doc: Document, buffers: list[bytes], limits: Limits, basisu: str = "refuse", warnings: list[str] | None = None
+) -> tuple[Image, ...]:
     """Decode every image to (H, W, 4) uint8; any decoding failure is a GltfLoadError naming images[i].
 
     Images that textures name but never read (a fallback behind EXT_texture_webp, the KTX2 of
     KHR_texture_basisu) are not decoded: their pixels are (0, 0, 4).
     Images with the same source (bufferView or uri) are decoded once and share the pixels; the
     pixels of all distinct sources together are bounded by ``max_texture_pixels_total``.
+    ``basisu`` (see :func:`~skinrender.gltf.validate.check_extensions`): KTX2 images are refused,
+    decoded (:func:`~skinrender.gltf.ktx2.decode_ktx2`) or described: each then gets
+    :attr:`Image.ktx2`, and one that a texture reads (it has no fallback) a warning in ``warnings``.
     """
     root = doc.json
-    unread, webp = unread_images(root), webp_images(root)
+    describe = basisu == "describe"
+    unread = unread_images(root, basisu != "refuse")
+    webp, ktx2_images = extension_images(root, WEBP), extension_images(root, BASISU)
     out = []
     decoded: dict[tuple[str, object], np.ndarray] = {}
     total = 0
@@ -146,8 +166,9 @@ def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[I
         where = f"images[{i}]"
         uri = image.get("uri")
         name = image.get("name") or (os.path.basename(uri) if uri and not uri.startswith("data:") else f"image_{i}")
-        if i in unread:
-            out.append(Image(name, frozen_array(np.zeros((0, 0, 4), np.uint8))))
+        empty = frozen_array(np.zeros((0, 0, 4), np.uint8))
+        if i in unread and not describe:
+            out.append(Image(name, empty))
             continue
         source = ("bufferView", image["bufferView"]) if "bufferView" in image else ("uri", image.get("uri"))
         if source in decoded:
@@ -161,19 +182,36 @@ def build_images(doc: Document, buffers: list[bytes], limits: Limits) -> tuple[I
             data = read_uri(doc, image["uri"], f"{where}.uri", limits)
         else:
             raise GltfLoadError(doc.path, f"{where}: has neither a uri nor a bufferView")
-        formats = TEXTURE_FORMATS + (("WEBP",) if i in webp else ())
-        pixels = frozen_array(_decode(doc.path, where, data, formats, limits))
+        summary = ktx2_summary(data) if data.startswith(KTX2_MAGIC) else ""
+        if describe and summary:
+            out.append(Image(name, empty, summary))
+            if i not in unread and warnings is not None:  # a texture reads it: no fallback to render instead
+                warnings.append(
+                    f"{where}: {summary} (KHR_texture_basisu) cannot be decoded without the optional "
+                    "transcoder (pip install 'skinrender[ktx2]'): render refuses it"
+                )
+            continue
+        if i in unread:
+            out.append(Image(name, empty))
+            continue
+        if summary and basisu == "decode" and i in ktx2_images:
+            pixels = frozen_array(decode_ktx2(doc.path, where, data, limits))
+        else:
+            formats = TEXTURE_FORMATS + (("WEBP",) if i in webp else ())
+            pixels = frozen_array(_decode(doc.path, where, data, formats, limits, basisu == "decode"))
         total += pixels.shape[0] * pixels.shape[1]
         check_limit(limits, "max_texture_pixels_total", total, doc.path, where, "decoded texture pixels in all")
         decoded[source] = pixels
-        out.append(Image(name, pixels))
+        out.append(Image(name, pixels, summary))
     return tuple(out)
 
 
-def _decode(path: str, where: str, data: bytes, formats: tuple[str, ...], limits: Limits) -> np.ndarray:
+def _decode(
+    path: str, where: str, data: bytes, formats: tuple[str, ...], limits: Limits, ktx2_decodes: bool
+) -> np.ndarray:
     # The header gives the size before any pixel is decoded, so a 100k x 100k PNG costs nothing.
     if data.startswith(KTX2_MAGIC):
-        raise refuse_ktx2(path, where)
+        raise refuse_ktx2(path, where, ktx2_decodes)
 
     def fail(reason: str) -> GltfLoadError:
         return GltfLoadError(path, f"{where}: {reason}")

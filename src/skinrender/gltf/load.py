@@ -25,6 +25,7 @@ from skinrender.gltf.build_nodes import build_nodes
 from skinrender.gltf.decode_draco import decode_draco
 from skinrender.gltf.decode_meshopt import decode_meshopt_views, is_fallback_buffer
 from skinrender.gltf.document import Document, read_document, read_uri
+from skinrender.gltf.ktx2 import decoder
 from skinrender.gltf.tangents import with_generated_tangents
 from skinrender.gltf.validate import check_extensions, check_limits, validate
 from skinrender.limits import Limits
@@ -32,13 +33,16 @@ from skinrender.limits import Limits
 __all__ = ["load_asset"]
 
 
-def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asset:
+def load_asset(path: str | os.PathLike, *, limits: Limits | None = None, ktx2: bool = False) -> Asset:
     """Load and validate a glTF 2.0 file (.glb, .gltf with files beside it, or embedded .gltf).
 
     Parameters
     ----------
     path : the file; its format is sniffed from the first bytes, not the extension
     limits : resource limits; ``Limits()`` when omitted
+    ktx2 : without a KTX2 decoder (:mod:`skinrender.gltf.ktx2`), describe KHR_texture_basisu's
+        KTX2 images from their headers, with a warning, instead of refusing them (for ``info``:
+        they are not decoded, so the asset cannot be rendered); with one they are decoded anyway
 
     Raises
     ------
@@ -50,7 +54,8 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
     issues = validate(root)
     if issues:
         raise GltfValidationError(doc.path, issues)
-    warnings = check_extensions(root, doc.path)
+    basisu = "decode" if decoder() is not None else "describe" if ktx2 else "refuse"
+    warnings = check_extensions(root, doc.path, basisu)
     check_limits(root, doc.path, limits)
     buffers = _load_buffers(doc, limits)
     root, buffers = decode_meshopt_views(root, buffers, doc.path, limits)
@@ -73,7 +78,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         for inst in instances:
             if inst.skin is not None:
                 bound.setdefault(inst.mesh, []).append((inst.skin, len(skins[inst.skin].joints)))
-        materials = build_materials(root, warnings)
+        materials = build_materials(root, warnings, basisu != "refuse")
         meshes = build_meshes(root, reader, bound, issues, warnings)
         clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
         lights = build_lights(root, nodes, warnings)
@@ -81,6 +86,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         raise GltfValidationError(doc.path, issues)
     warnings += missing_texcoord_warnings(meshes, materials)
     meshes = with_generated_tangents(meshes, materials)  # on sound data only: indices in range, all finite
+    images = build_images(doc, buffers, limits, basisu, warnings)
     return Asset(
         path=doc.path,
         nodes=nodes,
@@ -88,7 +94,7 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
         skins=skins,
         instances=instances,
         materials=materials,
-        images=build_images(doc, buffers, limits),
+        images=images,
         clips=clips,
         lights=lights,
         extensions_used=tuple(root.get("extensionsUsed", [])),
