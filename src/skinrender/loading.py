@@ -12,19 +12,28 @@ from skinrender.bvh import figure_asset, is_bvh, load_bvh
 from skinrender.gltf import load_asset
 from skinrender.limits import Limits
 
-__all__ = ["dancer_path", "load_clip_source", "load_model", "model_label"]
+__all__ = ["dancer_path", "load_clip_source", "load_model", "model_label", "plan_model"]
 
 
-def load_model(model: str | None, limits: Limits | None = None) -> Asset:
+def load_model(model: str | None, limits: Limits | None = None, *, motion_only: bool = False) -> Asset:
     """Load ``model``, or the embedded dancer when it is None. A ``.bvh`` file is the generated
-    figure of its joints (:func:`skinrender.bvh.figure_asset`), playing its motion."""
+    figure of its joints (:func:`skinrender.bvh.figure_asset`), playing its motion.
+
+    ``motion_only``: a glTF model's planning load (nodes, skins and clips; see
+    :func:`skinrender.gltf.load_asset`); a BVH figure is whole either way.
+    """
     if model is not None:
         if is_bvh(model):
             limits = Limits() if limits is None else limits
             return figure_asset(load_bvh(model, limits), limits)
-        return load_asset(model, limits=limits)
+        return load_asset(model, limits=limits, motion_only=motion_only)
     with dancer_path() as path:
-        return load_asset(path, limits=limits)
+        return load_asset(path, limits=limits, motion_only=motion_only)
+
+
+def plan_model(model: str | None, limits: Limits | None = None) -> Asset:
+    """What a manifest plans a job's frames from: :func:`load_model` with ``motion_only``."""
+    return load_model(model, limits, motion_only=True)
 
 
 def load_clip_source(path: str, limits: Limits | None = None) -> Asset:

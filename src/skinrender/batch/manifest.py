@@ -47,7 +47,7 @@ from skinrender.errors import InputError, InputFileError, OptionError
 from skinrender.inputs import read_regular
 from skinrender.job import RenderJob
 from skinrender.limits import Limits
-from skinrender.loading import load_model
+from skinrender.loading import plan_model
 from skinrender.options import RETARGET_MODES, canonical, merge_options, spans_text
 from skinrender.output.lock import output_key
 from skinrender.output.targets import parse_target
@@ -131,7 +131,7 @@ OpenModel = Callable[[str | None, Limits], Asset]
 
 
 def load_manifest(
-    path: str, *, open_model: OpenModel = load_model, allow_outside_outputs: bool = False
+    path: str, *, open_model: OpenModel = plan_model, allow_outside_outputs: bool = False
 ) -> list[BatchJob]:
     """Read a ``.toml`` (or ``.json``) manifest and expand it; see :func:`parse_manifest`."""
     try:
@@ -170,7 +170,7 @@ def _check_depth(data: object, path: str) -> None:
 
 
 def parse_manifest(
-    data: object, path: str, *, open_model: OpenModel = load_model, allow_outside_outputs: bool = False
+    data: object, path: str, *, open_model: OpenModel = plan_model, allow_outside_outputs: bool = False
 ) -> list[BatchJob]:
     """Expand manifest ``data`` (as read from ``path``) into BatchJobs, in manifest order.
 

@@ -127,8 +127,10 @@ def list_jobs(manifest: str, report: str | None, overwrite: bool = False, allow_
     """Print every job of ``manifest`` as it would run; 2 when some job cannot run (its reason shown)."""
     from skinrender.batch import load_manifest
     from skinrender.cli.plan import describe_plan, format_plan
+    from skinrender.loading import load_model
 
-    jobs = load_manifest(manifest, allow_outside_outputs=allow_outside_outputs)
+    # Whole loads, not the batch's planning loads: a model whose meshes cannot render is shown here.
+    jobs = load_manifest(manifest, open_model=load_model, allow_outside_outputs=allow_outside_outputs)
     plans: list[dict[str, Any]] = [
         {"job": job.source, "error": str(job.error)}
         if job.error is not None or job.render is None

@@ -5,6 +5,12 @@ read + sniff (GltfLoadError) -> schema and structural rules (GltfValidationError
 once) -> extensionsRequired (UnsupportedFeatureError) -> limits (ResourceLimitError) -> buffers ->
 EXT_meshopt_compression views and KHR_draco_mesh_compression primitives decoded -> decode and
 build, collecting data-dependent issues -> Asset.
+
+``motion_only=True`` is the planning load (a batch's manifest decides each job's frames from it):
+the same checks of the file as a whole, its nodes, skins and clips, but no meshes, materials,
+images or lights, so no geometry read or Draco-decoded, no tangents generated (EXT_meshopt_compression
+views are still decoded: a clip's data may be in them). A model whose mesh data is broken passes it
+and is refused when its job loads it to render, with the same message.
 """
 
 from __future__ import annotations
@@ -32,13 +38,15 @@ from skinrender.limits import Limits
 __all__ = ["load_asset"]
 
 
-def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asset:
+def load_asset(path: str | os.PathLike, *, limits: Limits | None = None, motion_only: bool = False) -> Asset:
     """Load and validate a glTF 2.0 file (.glb, .gltf with files beside it, or embedded .gltf).
 
     Parameters
     ----------
     path : the file; its format is sniffed from the first bytes, not the extension
     limits : resource limits; ``Limits()`` when omitted
+    motion_only : the planning load (module docstring): an Asset of nodes, skins and clips, with no
+        instances, meshes, materials, images or lights
 
     Raises
     ------
@@ -60,7 +68,8 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
     # The file's numbers may hold NaN or infinity (signalling NaNs too): the builders report them as
     # issues, so arithmetic on them on the way there must not raise floating-point warnings first.
     with np.errstate(all="ignore"):
-        reader = AccessorReader(root, buffers, doc.path, limits, decode_draco(root, buffers, doc.path, limits, issues))
+        draco = {} if motion_only else decode_draco(root, buffers, doc.path, limits, issues)
+        reader = AccessorReader(root, buffers, doc.path, limits, draco)
         nodes = build_nodes(root, warnings)
         skins = _build_skins(root, reader, nodes)
         issues += [
@@ -68,6 +77,24 @@ def load_asset(path: str | os.PathLike, *, limits: Limits | None = None) -> Asse
             for s, skin in enumerate(skins)
             if not np.isfinite(skin.inverse_bind).all()
         ]
+        if motion_only:
+            clips = build_clips(root, reader, nodes.sorted_index, issues, warnings)
+            if issues:
+                raise GltfValidationError(doc.path, issues)
+            return Asset(
+                path=doc.path,
+                nodes=nodes,
+                meshes=(),
+                skins=skins,
+                instances=(),
+                materials=(),
+                images=(),
+                clips=clips,
+                lights=(),
+                extensions_used=tuple(root.get("extensionsUsed", [])),
+                generator=root["asset"].get("generator", ""),
+                warnings=tuple(warnings),
+            )
         instances = _build_instances(root, nodes)
         bound: dict[int, list[tuple[int, int]]] = {}
         for inst in instances:
