@@ -181,7 +181,9 @@ def parse_manifest(
     path : str
         The manifest file: relative paths are resolved against its folder; named in errors.
     open_model : callable
-        ``open_model(path_or_None, limits) -> Asset``; tests pass a stand-in.
+        ``open_model(path_or_None, limits) -> Asset``; by default the planning load
+        (:func:`skinrender.loading.plan_model`: nodes, skins and clips, no geometry), so a model
+        whose meshes are broken is refused when its job renders; tests pass a stand-in.
     allow_outside_outputs : bool
         Accept outputs outside the manifest's folder (symlinks resolved).
 

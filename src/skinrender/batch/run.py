@@ -209,7 +209,7 @@ def run_batch(
     if job_timeout is not None and not job_timeout > 0:
         raise OptionError(f"--job-timeout {job_timeout:g}: must be more than 0 seconds")
     # One local worker starts now, so that its start-up (interpreter, imports, the studio light)
-    # overlaps with planning, which opens every model; the others join once the work is known.
+    # overlaps with planning, which reads every model's nodes, skins and clips; the others join once the work is known.
     local = _start_local_worker(job_timeout) if scheduler is None else None
     try:
         jobs = load_manifest(manifest, allow_outside_outputs=allow_outside_outputs)
