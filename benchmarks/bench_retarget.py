@@ -18,11 +18,11 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
+from bench_anim import best_ms
 from skinrender.anim import local_to_model, sample_clip
 from skinrender.anim.retarget import retarget_clip
 from skinrender.anim.roles import find_roles
@@ -61,15 +61,6 @@ def repeated_bvh(path: Path, frames: int, folder: str) -> Path:
     out = Path(folder) / f"{path.stem}_{frames}.bvh"
     out.write_text(f"{head}MOTION\nFrames: {frames}\n{frame_time}\n" + "\n".join(rows) + "\n")
     return out
-
-
-def best_ms(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best * 1e3
 
 
 def main() -> int:

@@ -8,6 +8,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from fixtures.executors import Scripted
 from skinrender.asset import Clip
 from skinrender.batch.chunks import plan_work
 from skinrender.batch.local import exit_description
@@ -145,21 +146,6 @@ def test_existing_outputs_are_refused_at_planning_so_a_retry_owns_its_frames(fol
     assert "frame_0003.png" in known[0].error and [t.job for t in tasks] == [1]
     retry = tasks[0].retried()
     assert (tasks[0].render.output.existing, retry.render.output.existing, retry.attempt) == ("refuse", "overwrite", 2)
-
-
-class Scripted:
-    workers = 1
-
-    def __init__(self, results):
-        self.results, self.queue, self.submitted = results, [], []
-
-    def submit(self, group):
-        self.queue += group
-        self.submitted += group
-
-    def next_event(self):
-        item = self.queue.pop(0)
-        return self.results[(item.key, item.attempt)]
 
 
 def test_a_crash_is_retried_and_reported_but_bad_input_is_not_retried(folder):

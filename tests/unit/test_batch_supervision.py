@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from fixtures.builders import morph_target, save, two_bone_strip
+from fixtures.executors import Scripted
 from skinrender.batch.run import BatchProgress, JobOutcome, _execute, cores, local_workers
 from skinrender.batch.work import (
     TIMEOUT_BASE_SECONDS,
@@ -90,23 +91,6 @@ def test_a_worker_that_ignores_sigterm_is_killed_with_the_helpers_it_started(tmp
         for pid in (worker.pid, helper):
             if pid is not None and running(pid):
                 os.kill(pid, signal.SIGKILL)
-
-
-class Scripted:
-    """An executor whose items end as the test says (see test_batch_hostile.py)."""
-
-    workers = 1
-
-    def __init__(self, results):
-        self.results, self.queue, self.submitted = results, [], []
-
-    def submit(self, group):
-        self.queue += group
-        self.submitted += group
-
-    def next_event(self):
-        item = self.queue.pop(0)
-        return self.results[(item.key, item.attempt)]
 
 
 def test_a_timed_out_job_is_not_retried(tmp_path):
