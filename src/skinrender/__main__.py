@@ -1,3 +1,3 @@
-from skinrender.cli import main
+from skinrender.cli import entry
 
-raise SystemExit(main())
+entry()

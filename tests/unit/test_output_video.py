@@ -261,3 +261,22 @@ def test_yuv_video_uses_and_tags_the_bt709_matrix(tmp_path, fmt):
     assert re.search(r"Video: .*\(tv, bt709", result.stderr.decode())
     pixels = np.frombuffer(result.stdout, np.uint8).reshape(-1, 3).astype(float)
     np.testing.assert_allclose(pixels.mean(axis=0), [30, 160, 90], atol=3)
+
+
+def test_an_interruption_while_the_writer_starts_leaves_nothing_behind(tmp_path, monkeypatch):
+    # Ctrl-C (or SIGTERM) as ffmpeg starts: no ``with`` owns the writer yet, so it must undo its
+    # lock and its temporary itself (a stale temporary once made the next run's start look busy).
+    import skinrender.output.video as video
+
+    popen = video.subprocess.Popen
+
+    def interrupted(command, *args, **kwargs):
+        if "rawvideo" in command:  # the writer's ffmpeg; looking ffmpeg up runs it too
+            raise KeyboardInterrupt
+        return popen(command, *args, **kwargs)
+
+    monkeypatch.setattr(video.subprocess, "Popen", interrupted)
+    path = tmp_path / "clip.mp4"
+    with pytest.raises(KeyboardInterrupt):
+        open_writer(parse_target(str(path)), fps=10, width=16, height=16, alpha=False, spec=OutputSpec(path=str(path)))
+    assert os.listdir(tmp_path) == []

@@ -20,7 +20,7 @@ from skinrender.cli import batch, completion, diff, info, pose, render, sheet
 from skinrender.cli.streams import guarded_streams, open_closed_descriptors, printable_lines
 from skinrender.errors import OptionError, SkinrenderError
 
-__all__ = ["build_parser", "main", "parse_arguments"]
+__all__ = ["build_parser", "entry", "main", "parse_arguments"]
 
 COMMANDS = {
     "render": render,
@@ -58,6 +58,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     open_closed_descriptors()
     with guarded_streams():
         return _run(argv)
+
+
+def entry() -> NoReturn:
+    """The ``skinrender`` program (the console script and ``python -m skinrender``): :func:`main`,
+    then exit with its code. An interrupted run leaves through ``os._exit`` once its streams are
+    flushed: CPython ends a process whose KeyboardInterrupt once crossed its C layer by SIGINT at
+    exit, whatever code the run returned, and a pipeline must see the 130 it was promised."""
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass  # a reader that left: nothing more can be said
+        os._exit(code)
+    sys.exit(code)
 
 
 def _run(argv: Sequence[str] | None) -> int:

@@ -229,26 +229,34 @@ class VideoWriter(WriterLifecycle):
         self._shape = (height, width, 4)
         self._frame_bytes = height * width * 4
         self._next_index: int | None = None
-        self._open_output(target, None, lock=True)
+        # Until __init__ returns no ``with`` owns this writer, so each step undoes the ones before it
+        # on any exception, Ctrl-C included: a writer that never opened leaves no lock, temporary or ffmpeg.
+        self._stderr = tempfile.TemporaryFile()  # already unlinked: closing it is all its clean-up
+        try:
+            self._open_output(target, None, lock=True)
+        except BaseException:
+            self._stderr.close()
+            raise
         try:
             self._temporary = TemporaryOutput(target.path, existing=spec.existing)
         except BaseException:
+            self._stderr.close()
             self._release(failed=True)
             raise
-        command = [
-            ffmpeg, "-hide_banner", "-loglevel", "error", "-y",
-            "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-framerate", str(rate), "-i", "-",
-            "-an", *_output_rate(target.format, rate), *ffmpeg_arguments(target.format, alpha=alpha, spec=spec, width=width, height=height),
-            *_completeness_tag(target.format, frames, front),
-            "-f", _MUXERS[target.format], self._temporary.reopen_path,
-        ]  # fmt: skip
-        self._stderr = tempfile.TemporaryFile()
-        fd = self._temporary.fd
-        assert fd is not None  # just created; only closing it clears it
+        self._process: subprocess.Popen | None = None
         try:
+            command = [
+                ffmpeg, "-hide_banner", "-loglevel", "error", "-y",
+                "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-framerate", str(rate), "-i", "-",
+                "-an", *_output_rate(target.format, rate), *ffmpeg_arguments(target.format, alpha=alpha, spec=spec, width=width, height=height),
+                *_completeness_tag(target.format, frames, front),
+                "-f", _MUXERS[target.format], self._temporary.reopen_path,
+            ]  # fmt: skip
+            fd = self._temporary.fd
+            assert fd is not None  # just created; only closing it clears it
             # Unbuffered: a frame goes to the pipe in our own timed writes, and closing the pipe
             # never blocks flushing a buffer into an ffmpeg that stopped reading.
-            self._process: subprocess.Popen | None = subprocess.Popen(
+            self._process = subprocess.Popen(
                 command,
                 bufsize=0,
                 stdin=subprocess.PIPE,
@@ -257,13 +265,15 @@ class VideoWriter(WriterLifecycle):
                 start_new_session=True,
                 pass_fds=(fd,),
             )
-        except OSError as exc:
-            self._stderr.close()
-            self._temporary.discard()
+            assert self._process.stdin is not None  # started with stdin=PIPE
+            os.set_blocking(self._process.stdin.fileno(), False)
+        except BaseException as exc:
+            self._kill()
+            self._discard()  # closes the log and removes the temporary
             self._release(failed=True)
-            raise OutputError(f"cannot start ffmpeg ({ffmpeg}) for {target.path}: {exc.strerror or exc}") from exc
-        assert self._process.stdin is not None  # started with stdin=PIPE
-        os.set_blocking(self._process.stdin.fileno(), False)
+            if isinstance(exc, OSError):
+                raise OutputError(f"cannot start ffmpeg ({ffmpeg}) for {target.path}: {exc.strerror or exc}") from exc
+            raise
 
     def write(self, index: int, rgba: np.ndarray, depth: np.ndarray | None = None) -> None:
         """Send frame ``index`` (consecutive indices) to ffmpeg; ``depth`` is ignored.
