@@ -164,7 +164,9 @@ def run(
             report.stages["encode"] = writer.encode_seconds
     except KeyboardInterrupt:
         # the writer has already kept every whole frame (and closed a video so that it plays)
-        raise Interrupted(_interrupted(target, writer, len(todo))) from None
+        interrupted = Interrupted(_interrupted(target, writer, len(todo)))
+        interrupted.frames_published = 0 if writer is None else writer.published
+        raise interrupted from None
     except SkinrenderError as exc:
         exc.frames_published = 0 if writer is None else writer.published
         raise

@@ -165,3 +165,48 @@ def test_batch_list_prints_the_expanded_jobs_without_rendering(strip, tmp_path, 
     assert "10 frames (0-9 of 10)" in lines[1] and "frame_0000.png .. frame_0009.png" in lines[1]
     assert lines[-1] == "2 jobs, 14 frames"
     assert not (tmp_path / "out").exists() and not (tmp_path / "frames").exists()
+
+
+class InterruptedRenderer(FakeRenderer):
+    """Ctrl-C arrives while the third frame renders."""
+
+    def render_many(self, frames):
+        for count, frame in enumerate(super().render_many(frames), 1):
+            if count == 3:
+                raise KeyboardInterrupt
+            yield frame
+
+
+def test_a_failed_render_replaces_an_old_report_with_its_error(tmp_path, capsys):
+    report = tmp_path / "run.json"
+    report.write_text(json.dumps({"frames": 48}))  # what an earlier, complete run said
+    broken = tmp_path / "broken.glb"
+    broken.write_bytes(b"glTF but not really")
+    argv = [str(broken), *SMALL, "--out", str(tmp_path / "f/"), "--report", str(report), "--overwrite"]
+    assert main(argv) == 2
+    written = json.loads(report.read_text())
+    assert written["frames"] == 0 and written["exit_code"] == 2
+    assert written["model"] == str(broken) and "broken.glb" in written["error"]
+    assert written["error"] in capsys.readouterr().err  # the report and the terminal say the same
+
+
+def test_an_interrupted_render_reports_the_frames_it_left(strip, tmp_path, monkeypatch):
+    class Device(FakeRenderDevice):
+        def renderer(self, settings):
+            return InterruptedRenderer(settings.width, settings.height, settings.output)
+
+    monkeypatch.setattr(skinrender.renderer, "RenderDevice", Device)
+    out, report = tmp_path / "f", tmp_path / "run.json"
+    assert main([strip, *SMALL, "--frames", "6", "--out", f"{out}/", "--report", str(report), "--quiet"]) == 130
+    written = json.loads(report.read_text())
+    assert written["exit_code"] == 130 and written["error"].startswith("interrupted after 2 of 6 frames")
+    assert written["frames"] == len(list(out.iterdir())) == 2
+
+
+def test_a_batch_that_cannot_start_still_writes_its_report(tmp_path):
+    manifest, report = tmp_path / "jobs.toml", tmp_path / "batch.json"
+    manifest.write_text("[[job]\n")
+    assert main(["batch", str(manifest), "--report", str(report)]) == 2
+    written = json.loads(report.read_text())
+    assert written["manifest"] == str(manifest) and written["exit_code"] == 2 and "jobs.toml" in written["error"]
+    assert "frames" not in written  # an interrupted batch's frames are in its outputs, not counted here

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
-from skinrender.cli.output import check_free, print_warnings, text_stream, write_report
+from skinrender.cli.output import check_free, print_warnings, reporting_failure, text_stream, write_report
 from skinrender.cli.render import add_run_arguments, plural
 from skinrender.cli.streams import printable_lines
 from skinrender.errors import OptionError
@@ -92,19 +92,20 @@ def run(args: argparse.Namespace) -> int:
     if args.list:
         return list_jobs(args.manifest, args.report, args.overwrite, args.allow_outside_outputs)
     display = BatchProgress(ProgressLine(args.progress, quiet=args.quiet))
-    report = run_batch(
-        args.manifest,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        chunk=args.chunk,
-        retries=args.retries,
-        existing=existing,
-        progress=display,
-        gallery=args.gallery,
-        allow_outside_outputs=args.allow_outside_outputs,
-        job_timeout=args.job_timeout,
-        warn=lambda text: print(f"warning: {text}", file=sys.stderr),
-    )
+    with reporting_failure(args.report, args.overwrite, counted=False, manifest=args.manifest):
+        report = run_batch(
+            args.manifest,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            chunk=args.chunk,
+            retries=args.retries,
+            existing=existing,
+            progress=display,
+            gallery=args.gallery,
+            allow_outside_outputs=args.allow_outside_outputs,
+            job_timeout=args.job_timeout,
+            warn=lambda text: print(f"warning: {text}", file=sys.stderr),
+        )
     if args.report:  # first: nothing printed on stderr can lose it
         write_report(args.report, report.to_json(), args.overwrite)
     for job, outcome in zip(report.jobs, report.outcomes):

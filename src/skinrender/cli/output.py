@@ -10,14 +10,15 @@ from __future__ import annotations
 import json
 import os
 import sys
-from collections.abc import Sequence
-from typing import TextIO
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, TextIO
 
 from skinrender.atomic import check_replaceable, write_json
-from skinrender.errors import OutputExistsError
+from skinrender.errors import Interrupted, OptionError, OutputError, OutputExistsError, SkinrenderError
 from skinrender.terminal import printable
 
-__all__ = ["STDOUT", "check_free", "print_warnings", "text_stream", "write_report"]
+__all__ = ["STDOUT", "check_free", "print_warnings", "reporting_failure", "text_stream", "write_report"]
 
 STDOUT = "-"
 MAX_WARNINGS_SHOWN = 5
@@ -45,6 +46,31 @@ def write_report(path: str, data: dict, overwrite: bool) -> None:
         sys.stdout.flush()
     else:
         write_json(path, data, existing="overwrite" if overwrite else "refuse")
+
+
+@contextmanager
+def reporting_failure(path: str | None, overwrite: bool, *, counted: bool, **known: Any) -> Iterator[None]:
+    """Write the report of a run that fails inside the block, then let the failure go on.
+
+    A report that was promised describes this run even when it fails: ``known`` (what the run is:
+    its model and output, or its manifest), the error, the exit code and, where ``counted``, the
+    frames it left published (a render knows them; an interrupted batch's are in its outputs,
+    not here). Without it an earlier run's report at the same path (``--overwrite``) would go on
+    saying that run's frames are there. If this report cannot be written either, the run's own
+    error is still the one shown, and a warning says the report is missing.
+    """
+    try:
+        yield
+    except (SkinrenderError, KeyboardInterrupt) as exc:
+        if path:
+            failure = exc if isinstance(exc, SkinrenderError) else Interrupted("interrupted")
+            message = failure.spelled("flag") if isinstance(failure, OptionError) else str(failure)
+            frames = {"frames": failure.frames_published} if counted else {}
+            try:
+                write_report(path, {**known, **frames, "error": message, "exit_code": failure.exit_code}, overwrite)
+            except OutputError as reason:
+                print(printable(f"warning: no report was written: {reason}"), file=sys.stderr)
+        raise
 
 
 def text_stream(*reports: str | None) -> TextIO:

@@ -7,7 +7,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from skinrender.cli.options import DANCER_NOTE, add_options, given_options
-from skinrender.cli.output import check_free, print_warnings, text_stream, write_report
+from skinrender.cli.output import check_free, print_warnings, reporting_failure, text_stream, write_report
 from skinrender.progress import PROGRESS_MODES, ProgressLine
 from skinrender.terminal import printable
 
@@ -68,7 +68,10 @@ def run(args: argparse.Namespace) -> int:
     check_free(args.report, overwrite)
     if args.dry_run:
         return dry_run(job, args.report)
-    with ProgressLine(args.progress, quiet=args.quiet) as line:
+    with (
+        reporting_failure(args.report, overwrite, counted=True, model=job.model, output=job.output.path),
+        ProgressLine(args.progress, quiet=args.quiet) as line,
+    ):
         report = run_job(job, progress=line.update)
     if args.report:  # first: nothing printed on stderr can lose it
         write_report(args.report, report.to_json(), overwrite)
