@@ -60,12 +60,25 @@ def turntable_front(spec: CameraSpec, indices: Sequence[int], total: int, step: 
     return int(frames[np.argmin(away)])
 
 
-def facing_frame(spec: CameraSpec, indices: Sequence[int], total: int, step: float) -> int:
-    """The frame of ``indices`` that faces the viewer, for thumbnails: a turntable's
-    :func:`turntable_front`, the first frame for any other camera (0 for no frames)."""
-    front = turntable_front(spec, indices, total, step)
-    if front is not None:
-        return front
+def marked_frame(
+    spec: CameraSpec, indices: Sequence[int], total: int, step: float, time: float | None = None
+) -> int | None:
+    """The frame of ``indices`` that an output records as standing for it
+    (:mod:`skinrender.output.front`): the one nearest ``time`` seconds into the render where given
+    (``--thumbnail-time``; past the end, the last), else a turntable's :func:`turntable_front`
+    (None for other cameras, and for no frames)."""
+    if time is None:
+        return turntable_front(spec, indices, total, step)
+    frames = np.asarray(indices, dtype=np.int64)
+    return int(frames[np.argmin(np.abs(frames - round(time / step)))]) if len(frames) else None
+
+
+def facing_frame(spec: CameraSpec, indices: Sequence[int], total: int, step: float, time: float | None = None) -> int:
+    """The frame of ``indices`` that stands for them on a thumbnail: :func:`marked_frame`, else the
+    first frame (0 for no frames)."""
+    marked = marked_frame(spec, indices, total, step, time)
+    if marked is not None:
+        return marked
     return int(indices[0]) if len(indices) else 0
 
 

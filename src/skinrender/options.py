@@ -735,7 +735,8 @@ OPTIONS: tuple[Option, ...] = (
         "output.thumbnail_time",
         "review",
         "the frame that stands for the output on a contact sheet and gallery (sheet, batch --gallery), "
-        "seconds into the render (default: a turntable's frame facing the model's front, else the first frame)",
+        "seconds into the render; a render records it in its outputs for a later sheet "
+        "(default: a turntable's frame facing the model's front, else the first frame)",
         number(0, MAX_SECONDS),
         metavar="S",
     ),

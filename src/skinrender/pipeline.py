@@ -21,7 +21,7 @@ from skinrender import __version__, drawlist
 from skinrender.anim.entries import entry_timing
 from skinrender.anim.timeline import Timeline
 from skinrender.asset import Asset
-from skinrender.camera import Camera, place_camera, turntable_front, turntable_turns
+from skinrender.camera import Camera, marked_frame, place_camera, turntable_turns
 from skinrender.colour import parse_colour
 from skinrender.errors import Interrupted, OptionError, SkinrenderError
 from skinrender.facing import front_vector
@@ -144,7 +144,7 @@ def run(
                     frames=span,
                     count=len(todo),
                     exr_header=lambda index: prepared.exr_header(index, number=target.number(index)),
-                    front=prepared.front(target),
+                    front=prepared.front(target, job.output.thumbnail_time),
                 )
             )
             if device is None:
@@ -268,14 +268,15 @@ class PreparedJob:
         turns = turntable_turns(self.camera.spec, np.asarray(indices), self.plan.total, self.plan.step)
         return self.camera.views(turns).astype(np.float32)
 
-    def front(self, target: Target) -> int | None:
-        """The frame the output at ``target`` records as facing the model's front (a turntable's,
-        :func:`~skinrender.camera.turntable_front`; None for other cameras): found among a video's
-        own frames, and over the whole sequence for image files, so that every chunk of a farm
-        render records the same one."""
+    def front(self, target: Target, time: float | None = None) -> int | None:
+        """The frame the output at ``target`` records as standing for it: the one nearest ``time``
+        (``--thumbnail-time``), else a turntable's frame facing the model's front (None for other
+        cameras; :func:`~skinrender.camera.marked_frame`). Found among a video's own frames, and
+        over the whole sequence for image files, so that every chunk of a farm render records the
+        same one."""
         plan = self.plan
         frames = plan.indices if target.kind == "video" else range(plan.total)
-        return turntable_front(self.camera.spec, frames, plan.total, plan.step)
+        return marked_frame(self.camera.spec, frames, plan.total, plan.step, time)
 
     def exr_header(self, index: int, number: int | None = None) -> dict:
         """The EXR header attributes of frame ``index``: its camera, time and provenance.

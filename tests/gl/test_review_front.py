@@ -151,3 +151,12 @@ def test_other_cameras_show_their_first_frame(gl_ctx, tmp_path: Path):
         assert len({frame.tobytes() for frame in frames}) > 1  # the frames differ: the first is told apart
         assert _shown(_sheet_tile(tmp_path, output), frames) == 0
     assert b"tEXt" not in (tmp_path / "placed" / "frame_0000.png").read_bytes()
+
+
+@pytest.mark.parametrize("out", ["placed/", "placed.mp4"])
+def test_a_renders_thumbnail_time_is_what_its_sheet_shows(gl_ctx, tmp_path: Path, out: str):
+    # the render records the frame nearest 0.2 s (frame 6 at 30 fps), any camera: a later sheet shows it
+    _render(tmp_path, out, "--turntable", "--camera", "3,1,0.5", "--thumbnail-time", "0.2")
+    output = tmp_path / out.rstrip("/")
+    frames = _frames_of(output)
+    assert _shown(_sheet_tile(tmp_path, output), frames) == 6  # the render used to ignore it: frame 0

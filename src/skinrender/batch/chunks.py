@@ -21,7 +21,7 @@ import numpy as np
 
 from skinrender.batch.manifest import BatchJob
 from skinrender.batch.work import JoinTask, RenderTask, TaskResult
-from skinrender.camera import turntable_front
+from skinrender.camera import marked_frame
 from skinrender.errors import InputFileError, OptionError, OutputError, OutputExistsError
 from skinrender.image_decode import open_image, read_pixels
 from skinrender.inputs import read_regular
@@ -134,7 +134,9 @@ def plan_work(
                 part = replace(part, output=replace(part.output, path=pattern, existing=frames_policy))
             tasks.append(RenderTask(key=len(tasks), job=index, render=part))
         if pattern is not None:
-            front = turntable_front(render.camera, job.frames, job.total, job.step)  # what a single run records
+            front = marked_frame(
+                render.camera, job.frames, job.total, job.step, render.output.thumbnail_time
+            )  # as one run
             joins[index] = JoinTask(
                 key=-1, job=index, render=render, frames_pattern=pattern, first=job.first, last=job.last, front=front
             )

@@ -1,9 +1,11 @@
-"""The frame that faces the model's front, recorded inside each output of a turntable.
+"""The frame that stands for an output, recorded inside it: a turntable's front, or the frame
+``--thumbnail-time`` names.
 
 A turntable of the auto camera starts at its ``--view`` (by default 30 degrees round from the
 front), so its first frame does not face the viewer. The frame whose camera looks most nearly at
-the model's front (:func:`skinrender.camera.turntable_front`) is recorded inside the files
-themselves, no sidecar to lose, for ``skinrender sheet`` to show (:mod:`skinrender.review.items`):
+the model's front, or the one nearest ``--thumbnail-time`` where it is given
+(:func:`skinrender.camera.marked_frame`), is recorded inside the files themselves, no sidecar to
+lose, for ``skinrender sheet`` to show (:mod:`skinrender.review.items`):
 
 - a video (mp4, mov, webm): ``front=K`` in its comment, ``skinrender frames=12 front=11``, K its
   place in the file, 0 for its first frame (:func:`~skinrender.output.completeness.frames_comment`);
@@ -14,8 +16,8 @@ themselves, no sidecar to lose, for ``skinrender sheet`` to show (:mod:`skinrend
   ``frame`` attribute).
 
 Every frame of a sequence records the same N, found over the whole sequence, so the chunks of a
-farm render agree and any one frame tells. Other cameras record nothing: a reader then shows the
-first frame. The marks change no pixel (``skinrender diff`` and golden tests compare pixels).
+farm render agree and any one frame tells. Other cameras, without ``--thumbnail-time``, record
+nothing: a reader then shows the first frame. The marks change no pixel (``skinrender diff`` and golden tests compare pixels).
 """
 
 from __future__ import annotations

@@ -58,11 +58,7 @@ def thumbnail_frame(job: Any) -> int:
     its ``thumbnail_time``, else a turntable's frame facing the model's front, else the first
     (:func:`skinrender.camera.facing_frame`); always one of the frames it renders."""
     render = job.render
-    if render.output.thumbnail_time is None:
-        return facing_frame(render.camera, job.frames, job.total, job.step)
-    frames = np.asarray(job.frames)
-    wanted = round(render.output.thumbnail_time / job.step)
-    return int(frames[np.argmin(np.abs(frames - wanted))])  # the nearest: past the end, the last
+    return facing_frame(render.camera, job.frames, job.total, job.step, render.output.thumbnail_time)
 
 
 def batch_items(report: Any) -> list[ReviewItem]:
