@@ -1,4 +1,4 @@
-"""Prefiltered image-based light: SH irradiance, the GGX mip chain, the BRDF table, the cache."""
+"""Prefiltered image-based light: the irradiance cube, the GGX mip chain, the BRDF table, the cache."""
 
 from __future__ import annotations
 
@@ -23,9 +23,9 @@ from skinrender.renderer.prefilter import (
     brdf_row,
     downsample_to,
     environment_key,
+    irradiance_cube,
+    sample_cube,
     sample_equirect,
-    sh_irradiance,
-    sh_irradiance_coefficients,
     smith_ggx_visibility,
     specular_at,
     split_sum_brdf,
@@ -94,22 +94,33 @@ def test_specular_at_a_roughness_blends_the_two_levels_beside_it():
     np.testing.assert_allclose(specular_at(levels, 7.0, d), sample_equirect(levels[-1], d), rtol=1e-6)  # clamped
 
 
-def test_sh_irradiance_of_a_constant_environment_is_that_constant():
+def test_the_irradiance_of_a_constant_environment_is_that_constant():
     colour = np.array([0.2, 0.5, 0.7], np.float32)
-    sh = sh_irradiance_coefficients(np.broadcast_to(colour, (64, 128, 3)))
-    # A white Lambert surface under uniform radiance L reflects exactly L, whatever its normal
-    # (to the midpoint rule's error in the band-2 terms on a 64-row map).
-    np.testing.assert_allclose(sh_irradiance(sh, unit_vectors(50)), np.broadcast_to(colour, (50, 3)), rtol=3e-4)
-    np.testing.assert_allclose(sh[0], colour, rtol=1e-5)  # the constant term is exact
+    cube = irradiance_cube(np.broadcast_to(colour, (64, 128, 3)))
+    # A white Lambert surface under uniform radiance L reflects exactly L, whatever its normal.
+    np.testing.assert_allclose(cube, np.broadcast_to(colour, cube.shape), rtol=1e-5)
+    np.testing.assert_allclose(sample_cube(cube, unit_vectors(50)), np.broadcast_to(colour, (50, 3)), rtol=1e-5)
 
 
-def test_sh_irradiance_of_a_linear_environment_matches_the_cosine_integral():
+def test_the_irradiance_of_a_linear_environment_matches_the_cosine_integral():
     # L(w) = a + b (w . d): E(n) = a pi + b (2 pi / 3) (n . d), so E / pi = a + (2 / 3) b (n . d).
     a, b, d = 0.6, 0.3, np.array([0.48, 0.6, 0.64])
     radiance = a + b * (equirect_directions(128, 256) @ d)
-    sh = sh_irradiance_coefficients(np.repeat(radiance[..., None], 3, axis=-1))
+    cube = irradiance_cube(np.repeat(radiance[..., None], 3, axis=-1).astype(np.float32))
     normals = unit_vectors(40, seed=1)
-    np.testing.assert_allclose(sh_irradiance(sh, normals)[:, 0], a + 2.0 / 3.0 * b * normals @ d, atol=1e-4)
+    np.testing.assert_allclose(sample_cube(cube, normals)[:, 0], a + 2.0 / 3.0 * b * normals @ d, rtol=2e-3)
+
+
+def test_a_cube_lookup_is_bilinear_within_a_face_and_continuous_across_its_edges():
+    size = 8
+    directions = cube_directions(size)
+    cube = directions @ np.array([0.3, -0.5, 0.8]) + 2.0  # smooth in direction: a lookup must be too
+    np.testing.assert_allclose(sample_cube(cube[..., None], directions)[..., 0], cube, rtol=1e-6)  # texel centres
+    # Directions all over the sphere, edges and corners included: within bilinear filtering's own
+    # error (largest at corners, where three texels stand for four; a wrong face would be off by ~1).
+    path = unit_vectors(20000, seed=3)
+    values = sample_cube(cube[..., None], path)[..., 0]
+    np.testing.assert_allclose(values, path @ np.array([0.3, -0.5, 0.8]) + 2.0, atol=0.03)
 
 
 def test_prefiltering_a_constant_environment_leaves_it_constant_at_every_roughness():
@@ -118,7 +129,7 @@ def test_prefiltering_a_constant_environment_leaves_it_constant_at_every_roughne
     for level, image in enumerate(result.specular):
         assert image.shape == (BASE_WIDTH // 2 >> level, BASE_WIDTH >> level, 3) and image.dtype == np.float32
         np.testing.assert_allclose(image, 0.8, rtol=1e-4)
-    np.testing.assert_allclose(sh_irradiance(result.sh, unit_vectors(10)), 0.8, atol=1e-4)
+    np.testing.assert_allclose(sample_cube(result.irradiance, unit_vectors(10)), 0.8, rtol=1e-5)
 
 
 def test_rougher_levels_spread_a_bright_spot_around_its_direction():
@@ -220,8 +231,8 @@ def test_the_studio_is_prefiltered_once_per_process_and_is_neutral_and_lit_from_
     studio = studio_environment()
     assert studio.shape == (256, 512, 3) and np.isfinite(studio).all() and studio.min() > 0
     np.testing.assert_array_equal(studio[..., 0], studio[..., 2])  # no colour cast
-    sh = prefilter.prefiltered_environment(("studio",)).sh
-    up, down = sh_irradiance(sh, np.array([[0, 1.0, 0], [0, -1.0, 0]]))[:, 0]
+    cube = prefilter.prefiltered_environment(("studio",)).irradiance
+    up, down = sample_cube(cube, np.array([[0, 1.0, 0], [0, -1.0, 0]]))[:, 0]
     assert up > 4 * down
 
 
@@ -239,5 +250,5 @@ def test_radiance_too_large_to_filter_is_a_clear_error_and_the_largest_allowed_f
         prefilter.prefiltered_environment(environment_key(path))
     rgb[100:110, 200:220] = MAX_RADIANCE
     light = prefilter.prefilter(rgb)
-    assert all(np.isfinite(level).all() for level in light.specular) and np.isfinite(light.sh).all()
+    assert all(np.isfinite(level).all() for level in light.specular) and np.isfinite(light.irradiance).all()
     assert light.specular[0].max() > 1e18  # the bright patch survives: not a black environment

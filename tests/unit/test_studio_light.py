@@ -29,7 +29,7 @@ def test_the_shipped_light_is_what_the_code_computes_now():
     light = prefilter.prefilter(studio_environment())
     computed = {
         **{f"specular_{k}": level for k, level in enumerate(light.specular)},
-        "sh": light.sh,
+        "irradiance": light.irradiance,
         "brdf_lut": prefilter.compute_brdf_lut(),
     }
     assert sorted(shipped) == sorted(computed)
@@ -65,7 +65,7 @@ def test_the_studio_and_the_brdf_table_are_read_not_computed(fresh_caches, monke
         assert len(light.specular) == prefilter.SPECULAR_LEVELS
         for k, level in enumerate(light.specular):
             np.testing.assert_array_equal(level, data[f"specular_{k}"])
-        np.testing.assert_array_equal(light.sh, data["sh"])
+        np.testing.assert_array_equal(light.irradiance, data["irradiance"])
         np.testing.assert_array_equal(prefilter.brdf_lut(), data["brdf_lut"])
     assert prefilter.brdf_lut() is prefilter.brdf_lut()  # read once per process
     assert not light.specular[0].flags.writeable  # shared: nobody may change it
@@ -86,7 +86,7 @@ def test_the_builder_writes_the_file(tmp_path, capsys):
     assert studio_light.main([str(out)]) == 0
     assert f"wrote {out}" in capsys.readouterr().out
     with np.load(out, allow_pickle=False) as data:
-        assert {"sh", "brdf_lut", "specular_0"} <= set(data.files)
+        assert {"irradiance", "brdf_lut", "specular_0"} <= set(data.files)
 
 
 def test_the_file_is_package_data():

@@ -46,7 +46,7 @@ def equirect_directions(height: int, width: int) -> np.ndarray:
 
 # The faces of an OpenGL cube map in layer order (+x, -x, +y, -y, +z, -z): the direction through
 # face coordinates (sc, tc) in [-1, 1], as the GL spec's table of major axes defines them.
-_CUBE_FACES = (
+CUBE_FACES = (
     lambda sc, tc: (np.ones_like(sc), -tc, -sc),
     lambda sc, tc: (-np.ones_like(sc), -tc, sc),
     lambda sc, tc: (sc, np.ones_like(sc), tc),
@@ -61,7 +61,7 @@ def cube_directions(size: int) -> np.ndarray:
     faces, in GL's layer order; row j of a face is t = (j + 0.5) / size, column i is s."""
     centres = (np.arange(size) + 0.5) / size * 2.0 - 1.0
     tc, sc = np.meshgrid(centres, centres, indexing="ij")
-    faces = np.stack([np.stack(face(sc, tc), axis=-1) for face in _CUBE_FACES])
+    faces = np.stack([np.stack(face(sc, tc), axis=-1) for face in CUBE_FACES])
     return faces / np.linalg.norm(faces, axis=-1, keepdims=True)
 
 

@@ -63,7 +63,8 @@ class EnvironmentLight:
         prefiltered = prefiltered_environment(environment_key(lighting.environment))
         levels = self._levels = prefiltered.specular
         self.max_lod = float(len(levels) - 1)
-        self._sh = np.ascontiguousarray(prefiltered.sh, dtype=np.float32).tobytes()
+        irradiance = prefiltered.irradiance
+        self.irradiance = ctx.texture_cube(irradiance.shape[2:0:-1], 4, _rgba32f(irradiance), dtype="f4")
         self._cubes: dict[int, moderngl.TextureCube] = {}
         self._chain: moderngl.Texture | None = None  # made on first use: most characters only need cubes
         lut = self._lut = brdf_lut()
@@ -106,8 +107,9 @@ class EnvironmentLight:
         return cube
 
     def use(self) -> None:
-        """Bind the BRDF table to its unit (once per frame)."""
+        """Bind the BRDF table and the irradiance cube to their units (once per frame)."""
         self.lut.use(location=units.BRDF_LUT)
+        self.irradiance.use(location=units.IRRADIANCE)
 
     def bind(self, program: moderngl.Program, view: np.ndarray, roughness: float | None = None) -> None:
         """Set the environment and film-look uniforms of ``program`` for camera ``view`` and bind its
@@ -117,6 +119,7 @@ class EnvironmentLight:
         values = {
             "u_environment": units.ENVIRONMENT,
             "u_brdf_lut": units.BRDF_LUT,
+            "u_irradiance": units.IRRADIANCE,
             "u_environment_intensity": self.lighting.environment_scale,  # 0 when --lights leaves it out
             "u_environment_max_lod": self.max_lod,
             "u_exposure_scale": self.film.scale,
@@ -125,9 +128,6 @@ class EnvironmentLight:
             member = program.get(name, None)
             if isinstance(member, moderngl.Uniform):  # absent where the compiler dropped it
                 member.value = value
-        sh = program.get("u_sh", None)
-        if isinstance(sh, moderngl.Uniform):
-            sh.write(self._sh[: 12 * sh.array_length])  # the compiler may drop trailing unread entries
         row = program.get("u_brdf_row", None)
         if isinstance(row, moderngl.Uniform) and roughness is not None:
             row.write(brdf_row(self._lut, roughness).tobytes())
@@ -140,6 +140,7 @@ class EnvironmentLight:
             self._chain.release()
             self._chain = None
         self.lut.release()
+        self.irradiance.release()
         for cube in self._cubes.values():
             cube.release()
         self._cubes.clear()

@@ -1,8 +1,8 @@
 """Image-based light prefiltered for the split-sum approximation, in numpy (the pure half of ibl.py).
 
-- Diffuse: irradiance as 9 spherical-harmonic coefficients (Ramamoorthi & Hanrahan 2001), stored
-  already convolved with the clamped cosine and divided by pi, so the shader's 9-term polynomial
-  gives E(n) / pi: the outgoing radiance of a white Lambert surface.
+- Diffuse: an irradiance cube map of E(n) / pi, the outgoing radiance of a white Lambert surface,
+  integrated from the map itself (:func:`irradiance_cube`), within 1 % of the brute-force sum over
+  every pixel even for a small sun (9 spherical harmonics were 2 to 8 % off on such maps).
 - Specular: an equirect mip chain, level k prefiltered with the GGX lobe of roughness
   k / (levels - 1) (Karis 2013, N = V = R), by importance sampling with filtered lookups
   (Krivanek & Colbert 2008: each sample reads the source mip whose texels match its solid angle),
@@ -25,12 +25,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skinrender.renderer.environment import direction_to_uv, equirect_directions, read_environment
+from skinrender.renderer.environment import (
+    CUBE_FACES,
+    cube_directions,
+    direction_to_uv,
+    equirect_directions,
+    read_environment,
+)
 
 BASE_WIDTH = 512  # columns of mip 0 (roughness 0): real viewers downsample the source to about this
 SPECULAR_LEVELS = 6  # 512x256 .. 16x8, roughness 0, 0.2, .. 1
 SAMPLES = 32  # GGX samples per texel of level 1, doubled at each rougher (and 4x smaller) level
-SH_WIDTH = 128  # columns of the map the SH projection integrates (irradiance is very smooth)
+IRRADIANCE_FACE = 32  # texels across a face of the irradiance cube (E is smooth: bilinear is within 0.5 %)
+IRRADIANCE_FINE_FACE = 160  # ... when the map has hot pixels: their horizon is a sharp kink in E
+IRRADIANCE_CELLS = 64  # columns of the cells whose centroids integrate all but the hot pixels
+HOT_RATIO = 16.0  # a pixel this many times the mean luminance power or more is summed on its own
+HOT_PIXELS = 256  # at most this many (the brightest): the cost is HOT_PIXELS x 6 x FINE_FACE^2
 LUT_SIZE = 64
 LUT_SAMPLES = 512
 MIN_ALPHA = 1e-4  # GGX alpha = roughness**2, kept off 0 where the lobe is a delta
@@ -41,11 +51,11 @@ EnvironmentKey = tuple[str, ...]
 @dataclass(frozen=True)
 class PrefilteredEnvironment:
     """specular : mip levels, level k (H / 2**k, W / 2**k, 3) float32 for roughness k / (L - 1)
-    sh : (9, 3) float32, coefficients of E(n) / pi on :func:`sh_polynomial`
+    irradiance : (6, F, F, 3) float32 cube map of E(n) / pi (:func:`irradiance_cube`)
     """
 
     specular: tuple[np.ndarray, ...]
-    sh: np.ndarray
+    irradiance: np.ndarray
 
 
 def environment_key(environment: str | os.PathLike[str] | None) -> EnvironmentKey:
@@ -86,8 +96,7 @@ def prefilter(radiance: np.ndarray) -> PrefilteredEnvironment:
         roughness = level / (SPECULAR_LEVELS - 1)
         directions = equirect_directions(height, width).astype(np.float32)
         levels.append(_ggx_level(chain, directions, roughness, SAMPLES << (level - 1)).astype(np.float32))
-    sh_map = chain[int(np.log2(BASE_WIDTH // SH_WIDTH))]
-    return PrefilteredEnvironment(tuple(levels), sh_irradiance_coefficients(sh_map))
+    return PrefilteredEnvironment(tuple(levels), irradiance_cube(base))
 
 
 def chain_level(levels: tuple[np.ndarray, ...], roughness: float) -> tuple[int, float]:
@@ -222,45 +231,152 @@ def _ggx_level(chain: list[np.ndarray], n: np.ndarray, roughness: float, samples
     return total / np.float32(max(weight, 1e-12))
 
 
-# Normalisation of each real SH basis function (band 0, 1, 2); sh_polynomial is the rest.
-SH_CONSTANTS = np.array([0.282095, 0.488603, 0.488603, 0.488603, 1.092548, 1.092548, 0.315392, 1.092548, 0.546274])
+def sample_cube(cube: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Bilinear lookup of a (6, F, F, C) cube map along unit ``directions`` (..., 3), seamless as
+    GL_TEXTURE_CUBE_MAP_SEAMLESS filters: a neighbour past a face's edge is the texel of the face
+    beside it at the same place along the edge. The numpy twin of the shaders' lookup."""
+    indices, weights = _cube_taps(cube.shape[1], np.asarray(directions, dtype=np.float64))
+    flat = cube.reshape(-1, cube.shape[-1])
+    return sum(flat.take(indices[..., k], axis=0) * weights[..., k, None] for k in range(4))
 
 
-def sh_polynomial(directions: np.ndarray) -> np.ndarray:
-    """(..., 9) the polynomials of the SH basis, in ibl.glsl's order: 1, y, z, x, xy, yz, 3z^2 - 1, xz, x^2 - y^2."""
-    x, y, z = directions[..., 0], directions[..., 1], directions[..., 2]
-    return np.stack(
-        [np.ones_like(x), y, z, x, x * y, y * z, 3.0 * z * z - 1.0, x * z, x * x - y * y],
-        axis=-1,
-    )
+def _cube_taps(size: int, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(..., 4) flat texel indices into a (6, size, size) cube and their bilinear weights."""
+    face, s, t = _cube_coordinates(directions)
+    x, y = s * size - 0.5, t * size - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = x - x0, y - y0
+    indices, weights = [], []
+    for dy, dx in ((0, 0), (0, 1), (1, 0), (1, 1)):  # the four taps
+        column, row = x0 + dx, y0 + dy
+        inside = (column >= 0) & (column < size) & (row >= 0) & (row < size)
+        # Just past the edge, at the same place along it: GL reads the texel of the other face that
+        # shares the edge at that place (and, at a corner, one of the three there).
+        edge = 1.0 + 0.5 / size
+        sc = np.clip((column + 0.5) / size * 2.0 - 1.0, -edge, edge)
+        tc = np.clip((row + 0.5) / size * 2.0 - 1.0, -edge, edge)
+        extended = np.zeros(directions.shape)
+        for k, axes in enumerate(CUBE_FACES):  # a loop over the six faces
+            on = face == k
+            extended[on] = np.stack(axes(sc[on], tc[on]), axis=-1)
+        other, s2, t2 = _cube_coordinates(extended)
+        f = np.where(inside, face, other)
+        i = np.where(inside, column, np.clip(np.floor(s2 * size), 0, size - 1)).astype(np.int64)
+        j = np.where(inside, row, np.clip(np.floor(t2 * size), 0, size - 1)).astype(np.int64)
+        indices.append((f * size + j) * size + i)
+        weights.append((fx if dx else 1.0 - fx) * (fy if dy else 1.0 - fy))
+    return np.stack(indices, axis=-1), np.stack(weights, axis=-1)
 
 
-def sh_basis(directions: np.ndarray) -> np.ndarray:
-    """(..., 9) real spherical harmonics up to band 2 of unit directions (..., 3)."""
-    return sh_polynomial(directions) * SH_CONSTANTS
+@functools.lru_cache(maxsize=1)
+def _upsampling(coarse: int, fine: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The fine cube's texel directions and the taps of the coarse cube a lookup reads there."""
+    directions = cube_directions(fine)
+    indices, weights = _cube_taps(coarse, directions)
+    return directions.astype(np.float32), indices, weights.astype(np.float32)
 
 
-_BAND_OF_COEFFICIENT = np.array([0, 1, 1, 1, 2, 2, 2, 2, 2])
-_COSINE_LOBE = np.array([np.pi, 2.0 * np.pi / 3.0, np.pi / 4.0])  # A_l of the clamped cosine
+@functools.lru_cache(maxsize=1)
+def _directions(height: int, width: int, cube: int) -> tuple[np.ndarray, np.ndarray]:
+    """float32 pixel directions of an equirect map and texel directions of a cube, made once."""
+    return equirect_directions(height, width).astype(np.float32), cube_directions(cube).astype(np.float32)
 
 
-def sh_irradiance_coefficients(radiance: np.ndarray) -> np.ndarray:
-    """(9, 3) float32 coefficients of E(n) / pi of an (H, W, 3) equirect radiance map, on
-    :func:`sh_polynomial` (the basis constants folded in: the shader evaluates the bare polynomial)."""
-    height, width = radiance.shape[:2]
-    directions = equirect_directions(height, width)
+def _cube_coordinates(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The face (GL layer order) of each direction (..., 3) and its face coordinates s, t in [0, 1]
+    (the GL spec's table of major axes, the inverse of environment.cube_directions)."""
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    major = np.argmax(np.abs(d), axis=-1)
+    face = 2 * major + np.where(np.take_along_axis(d, major[..., None], axis=-1)[..., 0] < 0, 1, 0)
+    sc = np.select([face == 0, face == 1, face < 4, face == 4], [-z, z, x, x], -x)
+    tc = np.select([face == 2, face == 3], [z, -z], -y)
+    ma = np.max(np.abs(d), axis=-1)
+    return face, 0.5 * (sc / ma + 1.0), 0.5 * (tc / ma + 1.0)
+
+
+def irradiance_cube(base: np.ndarray) -> np.ndarray:
+    """(6, F, F, 3) float32 cube map of E(n) / pi (the outgoing radiance of a white Lambert
+    surface) of the (H, 2H, 3) equirect radiance ``base`` (the prefilter's mip 0).
+
+    E(n) = sum over the map of L(w) max(0, n.w) dOmega, as one matrix product of clamped cosines
+    against cells of the map: 128x64 cells, each its power at its luminance centroid (so a light
+    inside a cell keeps its direction), with each normal's weights normalised so a uniform map
+    gives exactly pi L. The brightest pixels (a sun, a window: HOT_RATIO times the mean and more,
+    HOT_PIXELS at most) are summed one by one instead, at full resolution and on a finer cube
+    (IRRADIANCE_FINE_FACE): the cosine's kink at their horizon is too sharp for cells or for
+    IRRADIANCE_FACE texels to interpolate. Without such pixels the cube is IRRADIANCE_FACE wide.
+    """
+    base = np.asarray(base, dtype=np.float32)
+    height, width = base.shape[:2]
+    solid_angle = _row_solid_angles(height, width)[:, None, None]
+    power = base * solid_angle  # (H, W, 3) L dOmega
+    luminance = power @ LUMINANCE
+    hot = _hot_pixels(luminance)
+    cold = power.copy()
+    cold.reshape(-1, 3)[hot] = 0.0
+    directions, coarse = _directions(height, width, IRRADIANCE_FACE)
+    cell_power, cell_directions = _cells(cold, directions, IRRADIANCE_CELLS)
+    cube = _clamped_cosine(coarse, cell_directions) @ cell_power * _normalisation(height, width)[..., None]
+    if len(hot):
+        fine, indices, weights = _upsampling(IRRADIANCE_FACE, IRRADIANCE_FINE_FACE)
+        flat = cube.reshape(-1, 3)
+        upsampled = sum(flat.take(indices[..., k], axis=0) * weights[..., k, None] for k in range(4))
+        cube = upsampled + _clamped_cosine(fine, directions.reshape(-1, 3)[hot]) @ power.reshape(-1, 3)[hot]
+    return (cube / np.pi).astype(np.float32)
+
+
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)  # Rec. 709, what picks hot pixels and centroids
+
+
+def _row_solid_angles(height: int, width: int) -> np.ndarray:
+    """(H,) float32 exact solid angle of one pixel of each row of an equirect map."""
     edges = np.cos(np.arange(height + 1) / height * np.pi)
-    band = (edges[:-1] - edges[1:]) * (2.0 * np.pi / width)  # exact solid angle of a pixel in each row
-    solid_angle = np.broadcast_to(band[:, None], (height, width))
-    basis = sh_basis(directions) * solid_angle[..., None]  # (H, W, 9)
-    coefficients = np.einsum("hwk,hwc->kc", basis, radiance.astype(np.float64))
-    scale = _COSINE_LOBE[_BAND_OF_COEFFICIENT] / np.pi * SH_CONSTANTS
-    return (coefficients * scale[:, None]).astype(np.float32)
+    return ((edges[:-1] - edges[1:]) * (2.0 * np.pi / width)).astype(np.float32)
 
 
-def sh_irradiance(sh: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """E(n) / pi (..., 3) of unit normals (..., 3): the CPU reference of ibl.glsl's diffuse term."""
-    return sh_polynomial(np.asarray(normals, dtype=np.float64)) @ np.asarray(sh, dtype=np.float64)
+def _hot_pixels(luminance: np.ndarray) -> np.ndarray:
+    """Flat indices of the brightest pixels of (H, W) luminance power: HOT_RATIO times the mean
+    and more, the HOT_PIXELS brightest at most."""
+    flat = luminance.reshape(-1)
+    threshold = HOT_RATIO * float(flat.mean())
+    count = min(int(np.count_nonzero(flat > threshold)), HOT_PIXELS)
+    if count == 0 or threshold <= 0.0:
+        return np.zeros(0, dtype=np.int64)
+    return np.argpartition(flat, len(flat) - count)[len(flat) - count :]
+
+
+def _cells(power: np.ndarray, directions: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P, 3) power and (P, 3) unit luminance centroid of the (width / 2, width) cells of an
+    (H, W, 3) map of L dOmega with its pixel ``directions``; an unlit cell keeps its geometric centroid."""
+    height, columns = power.shape[:2]
+    fy, fx = height // (width // 2), columns // width
+
+    def cell_sum(values: np.ndarray) -> np.ndarray:
+        return values.reshape(width // 2, fy, width, fx, -1).sum(axis=(1, 3)).reshape(width * width // 2, -1)
+
+    luminance = (power @ LUMINANCE).astype(np.float64)
+    weights = np.where(luminance > 0.0, luminance, _row_solid_angles(height, columns)[:, None] * 1e-30)
+    centroid = cell_sum(directions * weights[..., None])  # float64: the unlit cells' tiny weights
+    centroid /= np.linalg.norm(centroid, axis=-1, keepdims=True)
+    return cell_sum(power), centroid.astype(np.float32)
+
+
+def _clamped_cosine(normals: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """(..., P) max(0, n.w) of unit ``normals`` (..., 3) and (P, 3) ``directions``, in float32."""
+    cosines = normals @ directions.T
+    return np.maximum(cosines, 0.0, out=cosines)
+
+
+@functools.lru_cache(maxsize=2)
+def _normalisation(height: int, width: int) -> np.ndarray:
+    """(6, F, F) pi over what the cells give a uniform map of radiance 1 at each texel: the factor
+    that makes the cell quadrature integrate the clamped cosine exactly."""
+    uniform = np.broadcast_to(_row_solid_angles(height, width)[:, None, None], (height, width, 3))
+    directions, coarse = _directions(height, width, IRRADIANCE_FACE)
+    cell_power, cell_directions = _cells(uniform, directions, IRRADIANCE_CELLS)
+    factor = np.pi / (_clamped_cosine(coarse, cell_directions) @ cell_power[:, 0])
+    factor.flags.writeable = False
+    return factor
 
 
 def smith_ggx_visibility(

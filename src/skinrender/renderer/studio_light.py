@@ -26,10 +26,10 @@ _DATE = (1980, 1, 1, 0, 0, 0)  # the earliest a zip stores: nothing in the file 
 
 
 def compute() -> dict[str, np.ndarray]:
-    """The arrays of the file: ``specular_K`` (the mip chain), ``sh`` and ``brdf_lut``, all float32."""
+    """The arrays of the file: ``specular_K`` (the mip chain), ``irradiance`` (its cube) and ``brdf_lut``, all float32."""
     light = prefilter(studio_environment())
     arrays = {f"specular_{k}": level for k, level in enumerate(light.specular)}
-    return {**arrays, "sh": light.sh, "brdf_lut": compute_brdf_lut()}
+    return {**arrays, "irradiance": light.irradiance, "brdf_lut": compute_brdf_lut()}
 
 
 def encode(arrays: dict[str, np.ndarray]) -> bytes:
@@ -68,7 +68,7 @@ def studio_prefiltered() -> PrefilteredEnvironment:
     """The studio's prefiltered light, from the shipped arrays."""
     arrays = packaged()
     levels = tuple(arrays[f"specular_{k}"] for k in range(sum(name.startswith("specular_") for name in arrays)))
-    return PrefilteredEnvironment(levels, arrays["sh"])
+    return PrefilteredEnvironment(levels, arrays["irradiance"])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,4 +15,5 @@ SHADOW_MAP = 4  # the ground's shadow map
 SLOTS = {name: SHADOW_MAP + 1 + i for i, name in enumerate(MaterialData.TEXTURE_SLOTS)}  # one per material input
 ENVIRONMENT = max(SLOTS.values()) + 1  # the prefiltered environment (image-based light)
 BRDF_LUT = ENVIRONMENT + 1  # the split sum's BRDF table
+IRRADIANCE = BRDF_LUT + 1  # the environment's irradiance cube (read by vertex stages too)
 GUARANTEED_UNITS = 16  # GL_MAX_TEXTURE_IMAGE_UNITS is at least this in OpenGL 3.3

@@ -14,8 +14,10 @@ in vec4 v_color;
 in vec3 v_weights;
 flat in uint v_joint;
 #ifdef VERTEX_IRRADIANCE
-in vec3 v_irradiance_even;  // irradiance.glsl's halves at the vertex normal
-in vec3 v_irradiance_odd;
+in vec3 v_irradiance;  // irradiance.glsl's at the vertex normal
+#ifdef DOUBLE_SIDED
+in vec3 v_irradiance_back;  // ... and at its opposite
+#endif
 #endif
 
 out vec4 f_color;
@@ -83,15 +85,13 @@ vec3 view_normal() {
 #endif
 }
 
-// The environment's diffuse light at the shading normal n (view space). Without a normal map the
-// order-2 polynomial is smooth enough to evaluate per vertex and interpolate (VERTEX_IRRADIANCE).
+// The environment's diffuse light at the shading normal n (view space). Without a normal map it is
+// looked up per vertex and interpolated (VERTEX_IRRADIANCE): irradiance is smooth over a triangle.
 vec3 diffuse_irradiance(vec3 n) {
-#ifdef VERTEX_IRRADIANCE
-    float side = 1.0;
-#ifdef DOUBLE_SIDED
-    side = gl_FrontFacing ? 1.0 : -1.0;  // view_normal() turned n round: E(-n) = even - odd
-#endif
-    return max(v_irradiance_even + side * v_irradiance_odd, vec3(0.0));
+#if defined(VERTEX_IRRADIANCE) && defined(DOUBLE_SIDED)
+    return gl_FrontFacing ? v_irradiance : v_irradiance_back;  // view_normal() turned n round
+#elif defined(VERTEX_IRRADIANCE)
+    return v_irradiance;
 #else
     return environment_irradiance(n);
 #endif

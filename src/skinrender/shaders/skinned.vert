@@ -39,8 +39,10 @@ out vec4 v_color;
 out vec3 v_weights;  // the weights view's colour (weights_view.glsl)
 flat out uint v_joint;
 #ifdef VERTEX_IRRADIANCE
-out vec3 v_irradiance_even;  // the lit view's environment irradiance, for shaded.frag
-out vec3 v_irradiance_odd;
+out vec3 v_irradiance;  // the lit view's environment irradiance, for shaded.frag
+#ifdef DOUBLE_SIDED
+out vec3 v_irradiance_back;  // ... of the back face, whose shading normal is -n
+#endif
 #endif
 
 void main() {
@@ -95,8 +97,10 @@ void main() {
     v_view_normal = mat3(u_view) * v_world_normal;
 #ifdef VERTEX_IRRADIANCE
     vec3 n = normalize(v_view_normal);
-    v_irradiance_even = irradiance_even(n);
-    v_irradiance_odd = irradiance_odd(n);
+    v_irradiance = environment_irradiance(n);
+#ifdef DOUBLE_SIDED
+    v_irradiance_back = environment_irradiance(-n);
+#endif
 #endif
     gl_Position = u_projection * view;
 }

@@ -1,5 +1,5 @@
 // Image-based light, split sum (renderer/prefilter.py makes the data, renderer/ibl.py binds it):
-// diffuse from 9 spherical-harmonic coefficients (irradiance.glsl), specular from the environment
+// diffuse from the irradiance cube map (irradiance.glsl), specular from the environment
 // prefiltered by GGX roughness and the BRDF lookup table. Directions arrive in view space and
 // are turned into the environment's frame (world, rotated by the environment rotation) by one matrix.
 
