@@ -1,9 +1,12 @@
-"""The GL half of image-based lighting: the prefiltered environment and the BRDF table as textures,
-and the uniforms of ibl.glsl and tonemap.glsl (prefilter.py is the pure half).
+"""The GL half of image-based lighting: the prefiltered environment, its irradiance cube and the
+BRDF table as textures, and the uniforms of ibl.glsl, irradiance.glsl and tonemap.glsl (prefilter.py
+is the pure half). The irradiance cube is bound once per frame and read with one seamless lookup
+per vertex (or per fragment under a normal map, and on the floor).
 
 Draws whose roughness is one constant (no metallic-roughness texture: most characters) take a
-cheaper path with the same light: a cube map prefiltered for exactly that roughness, read once
-bilinearly, and the BRDF table's row for it as uniforms. Others read the equirect mip chain
+cheaper path with the same light: a cube map of the mip chain's lookup at that roughness (the two
+levels beside it blended, as the chain's trilinear filter does), read once bilinearly, and the
+BRDF table's row for it as uniforms. Others read the equirect mip chain
 (trilinear, at the roughness of each fragment) and the whole table. On llvmpipe this halves the
 cost of the environment's specular light in a lit frame.
 """

@@ -34,7 +34,10 @@ from skinrender.renderer.environment import (
 )
 
 BASE_WIDTH = 512  # columns of mip 0 (roughness 0): real viewers downsample the source to about this
-SPECULAR_LEVELS = 6  # 512x256 .. 16x8, roughness 0, 0.2, .. 1
+# 512x256 .. 32x16 for roughness 0, 0.25, .. 1, read at lod = roughness x 4: the Khronos sample
+# viewer's five levels and lod mapping (ibl_sampler.js), so a small light blurs between the same two
+# lobes at every roughness as there (0.2 steps peaked up to 40 % more or 60 % less at mid roughness).
+SPECULAR_LEVELS = 5
 SAMPLES = 32  # GGX samples per texel of level 1, doubled at each rougher (and 4x smaller) level
 IRRADIANCE_FACE = 32  # texels across a face of the irradiance cube (E is smooth: bilinear is within 0.5 %)
 IRRADIANCE_FINE_FACE = 160  # ... when the map has hot pixels: their horizon is a sharp kink in E
