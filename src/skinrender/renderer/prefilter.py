@@ -44,6 +44,7 @@ IRRADIANCE_FINE_FACE = 160  # ... when the map has hot pixels: their horizon is 
 IRRADIANCE_CELLS = 64  # columns of the cells whose centroids integrate all but the hot pixels
 HOT_RATIO = 16.0  # a pixel this many times the mean luminance power or more is summed on its own
 HOT_PIXELS = 256  # at most this many (the brightest): the cost is HOT_PIXELS x 6 x FINE_FACE^2
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)  # Rec. 709: picks hot pixels, places centroids
 LUT_SIZE = 64
 LUT_SAMPLES = 512
 MIN_ALPHA = 1e-4  # GGX alpha = roughness**2, kept off 0 where the lobe is a delta
@@ -302,9 +303,9 @@ def irradiance_cube(base: np.ndarray) -> np.ndarray:
     surface) of the (H, 2H, 3) equirect radiance ``base`` (the prefilter's mip 0).
 
     E(n) = sum over the map of L(w) max(0, n.w) dOmega, as one matrix product of clamped cosines
-    against cells of the map: 128x64 cells, each its power at its luminance centroid (so a light
-    inside a cell keeps its direction), with each normal's weights normalised so a uniform map
-    gives exactly pi L. The brightest pixels (a sun, a window: HOT_RATIO times the mean and more,
+    against cells of the map (IRRADIANCE_CELLS wide), each its power at its luminance centroid (so
+    a light inside a cell keeps its direction), with each normal's weights normalised so a uniform
+    map gives exactly pi L. The brightest pixels (a sun, a window: HOT_RATIO times the mean and more,
     HOT_PIXELS at most) are summed one by one instead, at full resolution and on a finer cube
     (IRRADIANCE_FINE_FACE): the cosine's kink at their horizon is too sharp for cells or for
     IRRADIANCE_FACE texels to interpolate. Without such pixels the cube is IRRADIANCE_FACE wide.
@@ -326,9 +327,6 @@ def irradiance_cube(base: np.ndarray) -> np.ndarray:
         upsampled = sum(flat.take(indices[..., k], axis=0) * weights[..., k, None] for k in range(4))
         cube = upsampled + _clamped_cosine(fine, directions.reshape(-1, 3)[hot]) @ power.reshape(-1, 3)[hot]
     return (cube / np.pi).astype(np.float32)
-
-
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)  # Rec. 709, what picks hot pixels and centroids
 
 
 def _row_solid_angles(height: int, width: int) -> np.ndarray:
