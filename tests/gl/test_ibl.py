@@ -143,7 +143,7 @@ def with_flat_normal_map(mesh: MeshData, tilt: np.ndarray | None = None) -> Mesh
 
 
 def test_irradiance_per_vertex_matches_the_per_pixel_path(gl_ctx):
-    # Without a normal map the SH irradiance is evaluated per vertex and interpolated; on the
+    # Without a normal map the irradiance cube is read per vertex and interpolated; on the
     # 48 x 96 sphere and on a quad's front and (double-sided) back face it must show what per-pixel gives.
     rough = MaterialData(base_color=(0.9, 0.9, 0.9, 1.0), roughness=1.0, double_sided=True)
     up = np.float32([0.0, 0.6, 0.8])  # towards the camera and up

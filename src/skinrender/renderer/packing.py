@@ -178,7 +178,7 @@ def mesh_defines(mesh: MeshData, shade: str) -> dict[str, object]:
             if any(mirror):
                 defines[f"{key}_MIRROR"] = f"bvec2({str(mirror[0]).lower()}, {str(mirror[1]).lower()})"
     if shade == "lit" and "HAS_NORMALS" in defines and "HAS_NORMAL_TEXTURE" not in defines:
-        defines["VERTEX_IRRADIANCE"] = None  # the shading normal is the vertex normal: SH per vertex
+        defines["VERTEX_IRRADIANCE"] = None  # the shading normal is the vertex normal: irradiance per vertex
     if shade == "lit" and "HAS_METALLIC_ROUGHNESS_TEXTURE" not in defines:
         # The reflection from a cube made for that roughness and the BRDF table's row for it (ibl.py).
         defines["CONSTANT_ROUGHNESS"] = None
