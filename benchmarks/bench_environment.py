@@ -3,8 +3,9 @@
     python benchmarks/bench_environment.py [--repeats 3] [--smoke]
 
 Times, best of the repeats, wall and CPU: the built-in studio (made in numpy, then prefiltered),
-a 2048x1024 equirect map already in memory (box-downsampled to 512x256, 5 GGX levels, the irradiance cube), the
-same map read from an OpenEXR file first, and the BRDF table (computed once per process).
+a 2048x1024 equirect map already in memory (box-downsampled to 512x256, 5 GGX levels, the
+irradiance cube), the same map read from an OpenEXR file first, and the BRDF table (computed once
+per process).
 ``--smoke``: one repeat (the work per case is fixed by the prefilter's sizes; checks that it runs).
 """
 

@@ -312,3 +312,52 @@ def test_a_smooth_dielectric_takes_the_roughness_dependent_fresnel(gl_ctx, white
     centre = render(gl_ctx, [square], lighting=lighting, film=LINEAR_NONE)[SIZE // 2 - 1 : SIZE // 2 + 1, SIZE // 2]
     expected = environment_fresnel(np.cos(angle), 0.0, 0.04)
     np.testing.assert_allclose(centre[:, :3], expected, rtol=1e-2, atol=2e-3)
+
+
+SUN = np.array([0.8, 0.3, 0.5]) / np.linalg.norm([0.8, 0.3, 0.5])  # its horizon crosses the visible half
+
+
+@pytest.fixture(scope="module")
+def sun_environment(tmp_path_factory):
+    """A sun disc of radiance 1e4 on 0.1 % of the sphere over a sky of 1: hot pixels, the fine cube."""
+    path = tmp_path_factory.mktemp("env") / "sun.exr"
+    inside = equirect_directions(256, 512) @ SUN > 1.0 - 0.002
+    rgb = np.where(inside[..., None], 1e4, 1.0).astype(np.float32) * np.ones(3, np.float32)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    OpenEXR.File(header, {"RGB": rgb}).write(str(path))
+    return path
+
+
+def sphere_normals() -> tuple[np.ndarray, np.ndarray]:
+    """Each pixel's unit sphere normal where its camera ray meets the sphere, and where it does."""
+    f = PROJECTION[0, 0]
+    centres = (np.arange(SIZE) + 0.5) / SIZE * 2.0 - 1.0
+    x, y = np.meshgrid(centres / f, -centres / f)
+    rays = np.stack([x, y, -np.ones_like(x)], -1)
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+    origin = np.array([0.0, 0.0, DISTANCE])
+    b = rays @ origin
+    disc = b * b - (origin @ origin - 1.0)
+    hit = origin + (-b - np.sqrt(np.maximum(disc, 0.0)))[..., None] * rays
+    return hit, disc > 0.05  # away from the silhouette, where a pixel straddles the edge
+
+
+def test_the_diffuse_light_of_a_small_sun_is_the_irradiance_cubes(gl_ctx, sun_environment):
+    # A white Lambert sphere with no specular (F0 0, weight 0) under the environment alone shows
+    # E(n) / pi: the vertex stage's cube lookup must be prefilter.sample_cube's (same faces, same
+    # seams), which is within 1 % of the brute-force integral; 9 SH terms were 67 % off on average
+    # on this map. (The per-pixel path is held to the per-vertex one above.)
+    from skinrender.renderer.prefilter import environment_key, prefiltered_environment, sample_cube
+
+    material = MaterialData(base_color=(1.0, 1.0, 1.0, 1.0), dielectric_f0=(0.0, 0.0, 0.0), specular_weight=0.0)
+    ball = sphere(material, rings=96, segments=192)
+    lighting = Lighting(environment=sun_environment, lights=("environment",))
+    image = render(gl_ctx, [ball], lighting=lighting, film=LINEAR_NONE)[..., :3]
+    normals, covered = sphere_normals()
+    cube = prefiltered_environment(environment_key(sun_environment)).irradiance
+    assert cube.shape[1] > 32  # the map's sun made the fine cube
+    expected = sample_cube(cube, normals[covered])
+    error = np.abs(image[covered] - expected) / expected
+    # Facets and the interpolation across them, not the light, set the tail: pixels by the sun's
+    # horizon, where E bends sharply (measured: median 0.05 %, 90th percentile 0.14 %, max 5 %).
+    assert np.median(error) < 0.002 and np.percentile(error, 90) < 0.005 and error.max() < 0.1
