@@ -325,7 +325,9 @@ def irradiance_cube(base: np.ndarray) -> np.ndarray:
         fine, indices, weights = _upsampling(IRRADIANCE_FACE, IRRADIANCE_FINE_FACE)
         flat = cube.reshape(-1, 3)
         upsampled = sum(flat.take(indices[..., k], axis=0) * weights[..., k, None] for k in range(4))
-        cube = upsampled + _clamped_cosine(fine, directions.reshape(-1, 3)[hot]) @ power.reshape(-1, 3)[hot]
+        hot_directions, hot_power = directions.reshape(-1, 3)[hot], power.reshape(-1, 3)[hot]
+        # A loop over the six faces: the cosines of one face at a time (26 MB, not 157, at most).
+        cube = upsampled + np.stack([_clamped_cosine(face, hot_directions) @ hot_power for face in fine])
     return (cube / np.pi).astype(np.float32)
 
 
