@@ -1,9 +1,12 @@
-"""The GL half of image-based lighting: the prefiltered environment and the BRDF table as textures,
-and the uniforms of ibl.glsl and tonemap.glsl (prefilter.py is the pure half).
+"""The GL half of image-based lighting: the prefiltered environment, its irradiance cube and the
+BRDF table as textures, and the uniforms of ibl.glsl, irradiance.glsl and tonemap.glsl (prefilter.py
+is the pure half). The irradiance cube is bound once per frame and read with one seamless lookup
+per vertex (or per fragment under a normal map, and on the floor).
 
 Draws whose roughness is one constant (no metallic-roughness texture: most characters) take a
-cheaper path with the same light: a cube map prefiltered for exactly that roughness, read once
-bilinearly, and the BRDF table's row for it as uniforms. Others read the equirect mip chain
+cheaper path with the same light: a cube map of the mip chain's lookup at that roughness (the two
+levels beside it blended, as the chain's trilinear filter does), read once bilinearly, and the
+BRDF table's row for it as uniforms. Others read the equirect mip chain
 (trilinear, at the roughness of each fragment) and the whole table. On llvmpipe this halves the
 cost of the environment's specular light in a lit frame.
 """
@@ -63,7 +66,8 @@ class EnvironmentLight:
         prefiltered = prefiltered_environment(environment_key(lighting.environment))
         levels = self._levels = prefiltered.specular
         self.max_lod = float(len(levels) - 1)
-        self._sh = np.ascontiguousarray(prefiltered.sh, dtype=np.float32).tobytes()
+        irradiance = prefiltered.irradiance
+        self.irradiance = ctx.texture_cube(irradiance.shape[2:0:-1], 4, _rgba32f(irradiance), dtype="f4")
         self._cubes: dict[int, moderngl.TextureCube] = {}
         self._chain: moderngl.Texture | None = None  # made on first use: most characters only need cubes
         lut = self._lut = brdf_lut()
@@ -106,8 +110,9 @@ class EnvironmentLight:
         return cube
 
     def use(self) -> None:
-        """Bind the BRDF table to its unit (once per frame)."""
+        """Bind the BRDF table and the irradiance cube to their units (once per frame)."""
         self.lut.use(location=units.BRDF_LUT)
+        self.irradiance.use(location=units.IRRADIANCE)
 
     def bind(self, program: moderngl.Program, view: np.ndarray, roughness: float | None = None) -> None:
         """Set the environment and film-look uniforms of ``program`` for camera ``view`` and bind its
@@ -117,6 +122,7 @@ class EnvironmentLight:
         values = {
             "u_environment": units.ENVIRONMENT,
             "u_brdf_lut": units.BRDF_LUT,
+            "u_irradiance": units.IRRADIANCE,
             "u_environment_intensity": self.lighting.environment_scale,  # 0 when --lights leaves it out
             "u_environment_max_lod": self.max_lod,
             "u_exposure_scale": self.film.scale,
@@ -125,9 +131,6 @@ class EnvironmentLight:
             member = program.get(name, None)
             if isinstance(member, moderngl.Uniform):  # absent where the compiler dropped it
                 member.value = value
-        sh = program.get("u_sh", None)
-        if isinstance(sh, moderngl.Uniform):
-            sh.write(self._sh[: 12 * sh.array_length])  # the compiler may drop trailing unread entries
         row = program.get("u_brdf_row", None)
         if isinstance(row, moderngl.Uniform) and roughness is not None:
             row.write(brdf_row(self._lut, roughness).tobytes())
@@ -140,6 +143,7 @@ class EnvironmentLight:
             self._chain.release()
             self._chain = None
         self.lut.release()
+        self.irradiance.release()
         for cube in self._cubes.values():
             cube.release()
         self._cubes.clear()
