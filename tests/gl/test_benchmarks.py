@@ -31,6 +31,10 @@ TABLES = {
     "bench_materials.py": ("ms CPU/frame", "base colour and normal only"),
     "bench_raw_moderngl.py": ("no extra features", "srgb studio depth_texture pbo", "64x64 msaa 0  raw"),
     "bench_render.py": ("steady/bound", "dancer 64x64 msaa0", "peak RSS mp4 128x128: 2 frames"),
+    "bench_reference.py": (
+        "| case | mean ΔE2000 | p95 shift-tolerant ΔE2000 | mean ΔL* | silhouette px off (within 1 px?) |",
+        "| smoke: colour offset +8 |",
+    ),
     "bench_renderer.py": ("ms CPU/frame", "64x64 msaa 0  unlit"),
     "bench_retarget.py": ("| case | frames | ms | x baseline |", "| the retargeted clip: sample + world matrices |"),
     "bench_startup.py": (
