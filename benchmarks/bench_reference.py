@@ -31,8 +31,10 @@ The same scene:
   frame 0 of ``--frames 1``); models without clips in their rest pose.
 - Film: Khronos PBR Neutral in both, MSAA 4 in both (the viewer's canvas antialiasing),
   anisotropic filtering 16 in both (the viewer turns on its maximum for every mipmapped texture).
-  The viewer encodes with ``pow(x, 1 / 2.2)``, not the sRGB curve: its pixels are decoded with 2.2
-  and re-encoded with sRGB before comparing (skinrender's PNG is sRGB).
+  The viewer encodes with ``pow(x, 1 / 2.2)``, not the sRGB curve, and its canvas holds
+  premultiplied colour (the MSAA resolve and its blending both weight colour by coverage): its
+  pixels are divided by alpha, decoded with 2.2 and re-encoded with sRGB before comparing
+  (skinrender's PNG is sRGB with straight alpha).
 
 Install and cache: the viewer is installed with ``npm ci`` into
 ``~/.cache/skinrender/reference/<version>/`` (``$XDG_CACHE_HOME`` is honoured) the first time,
@@ -83,7 +85,7 @@ PAGE = Path(__file__).resolve().parent / "reference"
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(PAGE))
 
-from delta_e import Comparison, compare, difference_picture, gamma22_to_srgb8  # noqa: E402
+from delta_e import Comparison, compare, difference_picture, gamma22_to_srgb8, unpremultiply  # noqa: E402
 
 from fixtures.browser import chromium_session, find_chromium, page_errors  # noqa: E402
 from fixtures.builders import Builder, save  # noqa: E402
@@ -443,16 +445,21 @@ def render_references(
             arguments = json.dumps({**settings, "camera": job.camera})
             url = json.dumps(job.model.relative_to(root).as_posix())
             # The first render waits for the prefiltering queued by the setup.
-            pixels = _evaluate(
-                pipe, session, f"referenceRender({url}, {arguments})", timeout if number == 0 else MODEL_TIMEOUT
-            )
+            try:
+                answer = _evaluate(
+                    pipe, session, f"referenceRender({url}, {arguments})", timeout if number == 0 else MODEL_TIMEOUT
+                )
+            except RuntimeError as error:  # this model only; a timeout ends the session
+                print(f"  reference {job.name}: failed: {error}", flush=True)
+                continue
             if number == 0:
                 context["seconds"] = time.monotonic() - started
-            rgba = np.frombuffer(base64.b64decode(pixels), np.uint8).reshape(height, width, 4)[::-1]
+            rgba = np.frombuffer(base64.b64decode(answer["pixels"]), np.uint8).reshape(height, width, 4)[::-1]
             job.png.parent.mkdir(parents=True, exist_ok=True)
             iio.imwrite(job.png.with_suffix(".tmp.png"), rgba)
             job.png.with_suffix(".tmp.png").replace(job.png)
-            print(f"  reference {job.name}: rendered", flush=True)
+            gl_error = f" (the viewer left GL error {answer['glError']:#x})" if answer["glError"] else ""
+            print(f"  reference {job.name}: rendered{gl_error}", flush=True)
         errors = [e for e in page_errors(pipe.events) if not any(known in e for known in EXPECTED_ERRORS)]
         if errors:
             print("  page errors: " + "; ".join(errors), flush=True)
@@ -590,7 +597,10 @@ def compare_all(args: argparse.Namespace, folder: Path, size: tuple[int, int]) -
         for case in chosen:
             assert case.path is not None
             label = f"{case.name}, {environment_name}"
-            reference = iio.imread(jobs[case.name].png)
+            if not jobs[case.name].png.is_file():
+                print(f"  {label}: no reference render, left out of the table")
+                continue
+            reference = unpremultiply(iio.imread(jobs[case.name].png))
             reference = np.concatenate([gamma22_to_srgb8(reference[..., :3]), reference[..., 3:]], -1)
             ours = render_skinrender(case.path, views[case.name], hdr, size, folder / "ours.png")
             result = compare(reference, ours)

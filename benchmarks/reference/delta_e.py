@@ -23,6 +23,7 @@ __all__ = [
     "difference_picture",
     "gamma22_to_srgb8",
     "srgb8_to_lab",
+    "unpremultiply",
 ]
 
 # sRGB (IEC 61966-2-1) linear RGB to CIE XYZ, D65; its row sums are the white point, so an sRGB
@@ -104,6 +105,19 @@ def gamma22_to_srgb8(rgb: np.ndarray) -> np.ndarray:
     sRGB curve, so both pictures of a comparison use the same encoding."""
     linear = (np.asarray(rgb, np.float64) / 255.0) ** 2.2
     return np.clip(np.round(linear_to_srgb(linear) * 255.0), 0, 255).astype(np.uint8)
+
+
+def unpremultiply(rgba: np.ndarray) -> np.ndarray:
+    """Straight-alpha (H, W, 4) uint8 of a premultiplied one, in whatever encoding its colours are.
+
+    The viewer's canvas holds premultiplied colour: its MSAA resolve averages the transparent clear
+    colour into edge pixels and its blending writes ``colour * alpha``; dividing by alpha gives the
+    mean encoded colour of what covers the pixel, as skinrender's straight-alpha PNG has it.
+    """
+    rgba = np.asarray(rgba)
+    alpha = rgba[..., 3:].astype(np.float64)
+    rgb = np.where(alpha > 0, rgba[..., :3] * 255.0 / np.maximum(alpha, 1.0), 0.0)
+    return np.concatenate([np.clip(np.round(rgb), 0, 255).astype(np.uint8), rgba[..., 3:]], -1)
 
 
 def _neighbours(image: np.ndarray, fill) -> np.ndarray:

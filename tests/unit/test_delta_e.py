@@ -16,7 +16,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks" / "reference"))
 
-from delta_e import ciede2000, compare, gamma22_to_srgb8, srgb8_to_lab
+from delta_e import ciede2000, compare, gamma22_to_srgb8, srgb8_to_lab, unpremultiply
 
 # L1, a1, b1, L2, a2, b2, ΔE00: Sharma, Wu and Dalal, Color Res. Appl. 30 (1), 2005, Table 1.
 SHARMA_PAIRS = np.array(
@@ -126,3 +126,13 @@ def test_a_uniform_colour_offset_shows_as_that_colours_difference_everywhere():
     assert lighter.p95_shift_tolerant == pytest.approx(expected)
     assert lighter.mean_delta_l == pytest.approx(lab[1, 0] - lab[0, 0])
     assert lighter.silhouette_off == 0
+
+
+def test_unpremultiply_divides_colour_by_coverage_and_leaves_empty_pixels_black():
+    premultiplied = np.array([[[100, 50, 0, 128], [200, 100, 50, 255], [0, 0, 0, 0], [3, 2, 1, 4]]], np.uint8)
+    straight = unpremultiply(premultiplied)
+    np.testing.assert_array_equal(straight[..., 3], premultiplied[..., 3])
+    np.testing.assert_array_equal(straight[0, 0, :3], [199, 100, 0])  # 100 * 255 / 128 = 199.2
+    np.testing.assert_array_equal(straight[0, 1, :3], [200, 100, 50])
+    np.testing.assert_array_equal(straight[0, 2, :3], [0, 0, 0])
+    np.testing.assert_array_equal(straight[0, 3, :3], [191, 128, 64])  # 3 * 255 / 4 = 191.25
