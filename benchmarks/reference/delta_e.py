@@ -132,7 +132,8 @@ class Comparison:
     """How a test picture differs from a reference over the pixels both cover.
 
     ``silhouette_off``: pixels covered in exactly one of the two; ``silhouette_within_1px``: each of
-    those lies next to (in the 3x3 neighbourhood of) a pixel the other picture covers;
+    those lies within 1 px of the other's silhouette (a pixel with any coverage in the other picture
+    is in its 3x3 neighbourhood);
     ``mean_delta_e``: mean CIEDE2000 over the pixels both cover; ``p95_shift_tolerant``: the 95th
     percentile of each such pixel's smallest CIEDE2000 to the reference's covered pixels in its 3x3
     neighbourhood; ``mean_delta_l``: mean L* of the test minus the reference's (positive: lighter).
@@ -152,7 +153,10 @@ def compare(reference: np.ndarray, test: np.ndarray) -> Comparison:
     if reference.shape != test.shape or reference.shape[-1] != 4:
         raise ValueError(f"pictures differ in shape: {reference.shape} vs {test.shape} (both must be (H, W, 4))")
     ref_mask, test_mask = reference[..., 3] >= COVERED_ALPHA, test[..., 3] >= COVERED_ALPHA
-    near_ref, near_test = _neighbours(ref_mask, False).any(0), _neighbours(test_mask, False).any(0)
+    # "Near the other silhouette": any coverage of the other picture in the 3x3 neighbourhood, so a
+    # stroke thinner than a pixel (half covered in one picture, a quarter in the other) counts as near.
+    near_ref = _neighbours(reference[..., 3] > 0, False).any(0)
+    near_test = _neighbours(test[..., 3] > 0, False).any(0)
     off = ref_mask ^ test_mask
     within = bool(np.all(~(test_mask & ~ref_mask) | near_ref) and np.all(~(ref_mask & ~test_mask) | near_test))
     both = ref_mask & test_mask

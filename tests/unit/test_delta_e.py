@@ -136,3 +136,13 @@ def test_unpremultiply_divides_colour_by_coverage_and_leaves_empty_pixels_black(
     np.testing.assert_array_equal(straight[0, 1, :3], [200, 100, 50])
     np.testing.assert_array_equal(straight[0, 2, :3], [0, 0, 0])
     np.testing.assert_array_equal(straight[0, 3, :3], [191, 128, 64])  # 3 * 255 / 4 = 191.25
+
+
+def test_a_stroke_thinner_than_a_pixel_covered_half_in_one_picture_and_a_quarter_in_the_other_is_within_1px():
+    half, quarter = np.zeros((8, 8, 4), np.uint8), np.zeros((8, 8, 4), np.uint8)
+    half[:, 4] = (200, 200, 200, 128)  # 2 of 4 samples: covered
+    quarter[:, 4] = (200, 200, 200, 64)  # 1 of 4: not covered, but the stroke is there
+    result = compare(half, quarter)
+    assert result.silhouette_off == 8 and result.silhouette_within_1px
+    missing = compare(half, np.zeros_like(half))
+    assert missing.silhouette_off == 8 and not missing.silhouette_within_1px
