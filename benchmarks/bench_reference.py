@@ -48,7 +48,15 @@ the hash of the model copy the viewer loads (camera included), of the environmen
 settings and the viewer's version. A re-run after a skinrender change renders only skinrender.
 Every browser wait is bounded (``--timeout`` for the prefilter, 120 s a model). Cases whose
 files are absent are skipped with a line; so are Draco-compressed models (the viewer package
-ships no Draco decoder).
+ships no Draco decoder). A case the viewer or skinrender fails on is reported and left out of the
+table; the others go on. On a 2-core machine the prefiltering takes about 2.5 minutes per
+environment, the rest a few seconds a model; a re-run with the references cached, both
+environments, under 2 minutes (skinrender on llvmpipe).
+
+To re-run after a renderer change (references from the cache; delete ``<cache>/renders`` to
+render them again)::
+
+    PYTHONPATH=$PWD/src python3 benchmarks/bench_reference.py --environment studio,contrast
 
 ``--smoke``: no Chromium or npm. A generated sphere grid rendered by skinrender at 64x64 is compared
 with itself, with itself shifted by one pixel, and with a colour offset; the table is printed.
@@ -549,7 +557,11 @@ def main() -> None:
 def compare_all(args: argparse.Namespace, folder: Path, size: tuple[int, int]) -> None:
     """The full benchmark: reference renders (cached), skinrender renders, the table."""
     names = {n.strip() for n in args.cases.split(",") if n.strip()}
-    chosen = [case for case in cases(folder) if not names or case.name in names]
+    every = cases(folder)
+    unknown = names - {case.name for case in every}
+    if unknown:
+        raise SystemExit(f"unknown cases {sorted(unknown)}; the cases are: {', '.join(case.name for case in every)}")
+    chosen = [case for case in every if not names or case.name in names]
     for case in chosen:
         if case.path is None:
             print(f"skipped {case.name}: {case.why}")
@@ -563,7 +575,10 @@ def compare_all(args: argparse.Namespace, folder: Path, size: tuple[int, int]) -
     iio.imwrite(root / "sheen_E.png", np.full((8, 8), 255, np.uint8))  # sheen is unused by every case
     args.pictures.mkdir(parents=True, exist_ok=True)
     results: list[tuple[str, Comparison]] = []
-    for environment_name in (n.strip() for n in args.environment.split(",")):
+    environments = [n.strip() for n in args.environment.split(",") if n.strip()]
+    if not set(environments) <= set(ENVIRONMENTS):
+        raise SystemExit(f"--environment takes {', '.join(ENVIRONMENTS)}, not {args.environment!r}")
+    for environment_name in environments:
         hdr = root / f"{environment_name}.hdr"
         hdr.write_bytes(hdr_bytes(ENVIRONMENTS[environment_name]()))
         settings = {
@@ -602,7 +617,11 @@ def compare_all(args: argparse.Namespace, folder: Path, size: tuple[int, int]) -
                 continue
             reference = unpremultiply(iio.imread(jobs[case.name].png))
             reference = np.concatenate([gamma22_to_srgb8(reference[..., :3]), reference[..., 3:]], -1)
-            ours = render_skinrender(case.path, views[case.name], hdr, size, folder / "ours.png")
+            try:
+                ours = render_skinrender(case.path, views[case.name], hdr, size, folder / "ours.png")
+            except subprocess.CalledProcessError as error:  # this case only: its message is on stderr
+                print(f"  {label}: skinrender exited {error.returncode}, left out of the table")
+                continue
             result = compare(reference, ours)
             slug = "".join(c if c.isalnum() else "_" for c in label).strip("_")
             iio.imwrite(args.pictures / f"{slug}.png", difference_picture(reference, ours, result))
