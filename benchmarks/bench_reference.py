@@ -382,7 +382,10 @@ def install_viewer() -> Path:
     npm = shutil.which("npm")
     if npm is None:
         raise SystemExit("npm is not installed: it is needed once, to install the reference viewer")
-    subprocess.run([npm, "ci", "--ignore-scripts", "--no-audit", "--no-fund"], cwd=CACHE, check=True, timeout=600)
+    try:
+        subprocess.run([npm, "ci", "--ignore-scripts", "--no-audit", "--no-fund"], cwd=CACHE, check=True, timeout=600)
+    except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as error:
+        raise SystemExit(f"npm ci in {CACHE} failed ({error}); it needs the npm registry the first time") from None
     return dist
 
 
