@@ -559,6 +559,9 @@ def main() -> None:
 
 def compare_all(args: argparse.Namespace, folder: Path, size: tuple[int, int]) -> None:
     """The full benchmark: reference renders (cached), skinrender renders, the table."""
+    environments = [n.strip() for n in args.environment.split(",") if n.strip()]
+    if not set(environments) <= set(ENVIRONMENTS):
+        raise SystemExit(f"--environment takes {', '.join(ENVIRONMENTS)}, not {args.environment!r}")
     names = {n.strip() for n in args.cases.split(",") if n.strip()}
     every = cases(folder)
     unknown = names - {case.name for case in every}
@@ -578,9 +581,6 @@ def compare_all(args: argparse.Namespace, folder: Path, size: tuple[int, int]) -
     iio.imwrite(root / "sheen_E.png", np.full((8, 8), 255, np.uint8))  # sheen is unused by every case
     args.pictures.mkdir(parents=True, exist_ok=True)
     results: list[tuple[str, Comparison]] = []
-    environments = [n.strip() for n in args.environment.split(",") if n.strip()]
-    if not set(environments) <= set(ENVIRONMENTS):
-        raise SystemExit(f"--environment takes {', '.join(ENVIRONMENTS)}, not {args.environment!r}")
     for environment_name in environments:
         hdr = root / f"{environment_name}.hdr"
         hdr.write_bytes(hdr_bytes(ENVIRONMENTS[environment_name]()))
