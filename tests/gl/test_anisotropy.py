@@ -80,3 +80,40 @@ def test_anisotropy_leaves_a_head_on_texture_as_it_is(gl_ctx, floor):
         ) as draw:
             images.append(draw.asset(floor, np.diag([0.25, 0.25, 1.0, 1.0]).astype(np.float32)))
     assert np.abs(images[0].astype(int) - images[1]).max() <= 1
+
+
+NEAREST_MIPMAP_LINEAR, LINEAR, NEAREST = 9986, 9729, 9728
+
+
+def _sampled_floor(tmp_path, sampler: dict):
+    doc, blob = panel(
+        {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
+        [checker()],
+        samplers=[sampler],
+        uv0=((0.0, TILES / 16), (0.0, TILES / 16)),
+    )
+    return load_asset(builders.save_dict(doc, blob, tmp_path, "floor", "glb"))
+
+
+def _floor_images(gl_ctx, asset) -> dict[int, np.ndarray]:
+    images = {}
+    for anisotropy in (1, 16):
+        with PanelRenderer(
+            gl_ctx, SIZE, shade="unlit", output="srgb8", anisotropy=anisotropy, background=(0, 0, 0, 0)
+        ) as draw:
+            images[anisotropy] = draw.asset(asset, floor_matrix())
+    return images
+
+
+def test_a_nearest_mip_sampler_that_magnifies_linearly_is_filtered_anisotropically(gl_ctx, tmp_path):
+    # CesiumMan's sampler: as the Sample Viewer, its far detail is kept, not washed out or stepped
+    if gl_ctx.max_anisotropy < 16:
+        pytest.skip(f"the driver filters at most {gl_ctx.max_anisotropy:g}x anisotropically")
+    images = _floor_images(gl_ctx, _sampled_floor(tmp_path, {"minFilter": NEAREST_MIPMAP_LINEAR, "magFilter": LINEAR}))
+    # nearest within a level steps less than trilinear washes out: 2x, where trilinear's floor keeps 4x
+    assert far_detail(images[16]) > 2.0 and far_detail(images[16]) > 2.0 * far_detail(images[1])
+
+
+def test_a_sampler_that_magnifies_nearest_keeps_its_filtering_at_any_anisotropy(gl_ctx, tmp_path):
+    images = _floor_images(gl_ctx, _sampled_floor(tmp_path, {"minFilter": NEAREST_MIPMAP_LINEAR, "magFilter": NEAREST}))
+    assert np.array_equal(images[1], images[16])

@@ -53,10 +53,13 @@ class GrowingDataTexture:
 
 def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 1.0) -> moderngl.Texture:
     """A material texture: SRGB8_ALPHA8 for colour (sampling decodes to linear), RGBA8 otherwise.
-    A trilinear one (LINEAR_MIPMAP_LINEAR and LINEAR, the default) filters anisotropically with up
-    to ``anisotropy`` samples (1: off). A sampler that names a NEAREST filter (pixel art, lookup
-    tables, a cheap mip choice) keeps exactly the filtering it names: drivers may replace every
-    filter by their anisotropic one, magnification included (llvmpipe does).
+    A mipmapped one that magnifies with LINEAR (the default, LINEAR_MIPMAP_LINEAR, and the
+    NEAREST_MIPMAP_* minifications many exporters write) filters anisotropically with up to
+    ``anisotropy`` samples (1: off), as the Khronos Sample Viewer does for every mipmapped texture;
+    drivers then filter within each level as they see fit (GL leaves it to them), smoothly on
+    llvmpipe and SwiftShader alike. A sampler that magnifies with NEAREST (pixel art, lookup
+    tables) keeps exactly the filtering it names: drivers may replace every filter by their
+    anisotropic one, magnification included (llvmpipe does).
 
     Rows are uploaded top row first, so texture coordinate v = 0 is the image's top row, as glTF
     defines it. moderngl offers only repeat or clamp: a MIRRORED_REPEAT axis is clamped here and
@@ -74,7 +77,7 @@ def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 
     minify = moderngl.LINEAR_MIPMAP_LINEAR if data.min_filter is None else data.min_filter  # GL enums as in glTF
     if minify not in (moderngl.NEAREST, moderngl.LINEAR):
         texture.build_mipmaps()
-        if minify == moderngl.LINEAR_MIPMAP_LINEAR and magnify == moderngl.LINEAR:
+        if magnify == moderngl.LINEAR:
             texture.anisotropy = anisotropy
     texture.filter = (minify, magnify)
     return texture
