@@ -1,6 +1,6 @@
 """skinrender against the Khronos glTF Sample Viewer's renderer, in CIELAB (issue 22 item 5).
 
-    python benchmarks/bench_reference.py [--environment studio,contrast] [--size 384x384]
+    python benchmarks/bench_reference.py [--environment studio,contrast,contrast-face] [--size 384x384]
                                          [--cases NAME,...] [--pictures DIR] [--smoke]
 
 Each case is rendered twice, the same scene in both: the Sample Viewer's renderer (npm
@@ -18,7 +18,10 @@ The same scene:
 
 - Environment: one equirectangular ``.hdr`` for both (flat RGBE scanlines, which both read):
   ``studio`` is skinrender's built-in studio written out; ``contrast`` a high-contrast map made
-  here (a dim sky, a small sun of radiance 200 and a warm bright window). skinrender gets
+  here (a dim sky, a small sun of radiance 200 and a warm bright window), its sun near a corner of
+  the viewer's cube map; ``contrast-face`` the same with the sun on a face, away from its corners (the
+  viewer's diffuse and rough light of the sun depend on where it falls on its cube: see
+  RESULTS.md). skinrender gets
   ``--environment-rotation 0``; the viewer, whose equirect lookup is a quarter turn and a mirror
   image away, ``environmentRotation = 270 - 0`` (its default 90 equals skinrender's 180). The
   viewer's IBL intensity is 1 (``iblIntensity``; its ``iblIntensityScale`` is 1 whenever it filters
@@ -56,7 +59,7 @@ environments, under 2 minutes (skinrender on llvmpipe).
 To re-run after a renderer change (references from the cache; delete ``<cache>/renders`` to
 render them again)::
 
-    PYTHONPATH=$PWD/src python3 benchmarks/bench_reference.py --environment studio,contrast
+    PYTHONPATH=$PWD/src python3 benchmarks/bench_reference.py --environment studio,contrast,contrast-face
 
 ``--smoke``: no Chromium or npm. A generated sphere grid rendered by skinrender at 64x64 is compared
 with itself, with itself shifted by one pixel, and with a colour offset; the table is printed.
@@ -98,6 +101,7 @@ from delta_e import Comparison, compare, difference_picture, gamma22_to_srgb8, u
 from fixtures.browser import chromium_session, find_chromium, page_errors  # noqa: E402
 from fixtures.builders import Builder, save  # noqa: E402
 from skinrender.renderer.environment import equirect_directions, studio_environment  # noqa: E402
+from skinrender.renderer.prefilter import prefilter, sample_cube, specular_at  # noqa: E402
 
 VIEWER = "@khronosgroup/gltf-viewer"
 VERSION = json.loads((PAGE / "package.json").read_text())["dependencies"][VIEWER]
@@ -215,13 +219,19 @@ def cases(folder: Path) -> list[Case]:
 # --- environments ----------------------------------------------------------------------------------
 
 
-def contrast_environment(height: int = 256) -> np.ndarray:
+# Where the high-contrast map's sun stands: near the viewer's cube-map corner (x = y = z), where
+# its texels are smallest, or on a face away from its corners; the true light of each is the other's turned.
+SUN_NEAR_CORNER = (0.5, 0.6, 0.62)
+SUN_MID_FACE = (0.0, 0.5, 0.866)
+
+
+def contrast_environment(height: int = 256, sun_direction: tuple[float, float, float] = SUN_NEAR_CORNER) -> np.ndarray:
     """A high-contrast map: a dim blue sky over a dark ground, a small sun (radiance 200, 3 degrees
-    across) and a warm window; (height, 2 height, 3) float32 linear radiance."""
+    across, towards ``sun_direction``) and a warm window; (height, 2 height, 3) float32 linear radiance."""
     d = equirect_directions(height, 2 * height)
     up = d[..., 1:2]
     sky = np.where(up > 0.0, (0.05, 0.08, 0.15) * (0.4 + up), (0.03, 0.025, 0.02))
-    sun = np.array([0.5, 0.6, 0.62])
+    sun = np.array(sun_direction)
     sun /= np.linalg.norm(sun)
     sky = sky + 200.0 * (d @ sun > np.cos(np.radians(1.5)))[..., None]
     window = np.array([-0.8, 0.2, -0.55])
@@ -230,7 +240,11 @@ def contrast_environment(height: int = 256) -> np.ndarray:
     return sky.astype(np.float32)
 
 
-ENVIRONMENTS: dict[str, Callable[[], np.ndarray]] = {"studio": studio_environment, "contrast": contrast_environment}
+ENVIRONMENTS: dict[str, Callable[[], np.ndarray]] = {
+    "studio": studio_environment,
+    "contrast": contrast_environment,
+    "contrast-face": lambda: contrast_environment(sun_direction=SUN_MID_FACE),
+}
 
 
 def hdr_bytes(radiance: np.ndarray) -> bytes:
@@ -535,11 +549,15 @@ def smoke(folder: Path) -> None:
     print(row("smoke: itself", compare(picture, picture)))
     print(row("smoke: shifted 1 px", compare(picture, np.roll(picture, 1, axis=1))))
     print(row("smoke: colour offset +8", compare(picture, lighter)))
+    print()
+    print_integrals({"contrast": contrast_environment(64)})
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--environment", default="studio", help="comma-separated: studio, contrast (default: studio)")
+    parser.add_argument(
+        "--environment", default="studio", help="comma-separated: studio, contrast, contrast-face (default: studio)"
+    )
     parser.add_argument("--size", default="384x384", help="WxH (default: 384x384)")
     parser.add_argument("--cases", default="", help="comma-separated case names (default: all)")
     parser.add_argument("--pictures", type=Path, default=Path(tempfile.gettempdir()) / "skinrender-reference")
@@ -637,6 +655,46 @@ def compare_all(args: argparse.Namespace, folder: Path, size: tuple[int, int]) -
     print("|---|---:|---:|---:|---:|")
     for label, result in results:
         print(row(label, result))
+    print()
+    print_integrals({name: ENVIRONMENTS[name]() for name in environments})
+
+
+INTEGRAL_HEADER = (
+    "| map | normal | E/π brute force | irradiance cube | roughness 1 brute force | chain at roughness 1 |"
+)
+
+
+def print_integrals(maps: dict[str, np.ndarray]) -> None:
+    """skinrender's diffuse light and roughest specular level of each map against brute force:
+    E(n)/π and the split-sum roughness-1 level (V = N = R; GGX at alpha 1 weights a direction by
+    n.l alone), summed over every texel with its solid angle, for normals towards the map's
+    brightest texel, 30 degrees off it, and straight up. Luminance (Rec. 709)."""
+    print(INTEGRAL_HEADER)
+    print("|---|---|---:|---:|---:|---:|")
+    for name, radiance in maps.items():
+        height, width = radiance.shape[:2]
+        polar = np.linspace(0.0, np.pi, height + 1)
+        rows = (2.0 * np.pi / width) * (np.cos(polar[:-1]) - np.cos(polar[1:]))  # solid angle of a texel, by row
+        directions = equirect_directions(height, width).reshape(-1, 3)
+        solid = np.repeat(rows, width)
+        luminance = radiance.reshape(-1, 3).astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+        bright = directions[np.argmax(luminance)]
+        aside = np.cross(bright, (0.0, 1.0, 0.0) if abs(bright[1]) < 0.9 else (1.0, 0.0, 0.0))
+        aside /= np.linalg.norm(aside)
+        normals = {
+            "brightest": bright,
+            "30° off": np.cos(np.radians(30)) * bright + np.sin(np.radians(30)) * aside,
+            "up": np.array([0.0, 1.0, 0.0]),
+        }
+        prefiltered = prefilter(radiance)
+        for label, normal in normals.items():
+            weights = np.clip(directions @ normal, 0.0, None) * solid
+            irradiance = float(weights @ luminance) / np.pi
+            rough = float(weights @ luminance / weights.sum())
+            lum = np.array([0.2126, 0.7152, 0.0722])
+            cube = float(sample_cube(prefiltered.irradiance, normal[None])[0] @ lum)
+            chain = float(specular_at(prefiltered.specular, 1.0, normal[None])[0] @ lum)
+            print(f"| {name} | {label} | {irradiance:.4f} | {cube:.4f} | {rough:.4f} | {chain:.4f} |")
 
 
 if __name__ == "__main__":

@@ -34,6 +34,8 @@ TABLES = {
     "bench_reference.py": (
         "| case | mean ΔE2000 | p95 shift-tolerant ΔE2000 | mean ΔL* | silhouette px off (within 1 px?) |",
         "| smoke: colour offset +8 |",
+        "| map | normal | E/π brute force | irradiance cube | roughness 1 brute force | chain at roughness 1 |",
+        "| contrast | up |",
     ),
     "bench_renderer.py": ("ms CPU/frame", "64x64 msaa 0  unlit"),
     "bench_retarget.py": ("| case | frames | ms | x baseline |", "| the retargeted clip: sample + world matrices |"),
