@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import ctypes
+
 import moderngl
 import numpy as np
 
+from skinrender.renderer.mipmaps import level_sizes, mip_chain
 from skinrender.renderer.packing import ATTRIBUTE_FORMATS, joint_influences, morph_to_texture_data, pack_vertex_data
 from skinrender.renderer.scene import REPEAT, MeshData, TextureData
 
@@ -58,8 +61,9 @@ def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 
     tables, a cheap mip choice) keeps exactly the filtering it names: drivers may replace every
     filter by their anisotropic one, magnification included (llvmpipe does).
 
-    Rows are uploaded top row first, so texture coordinate v = 0 is the image's top row, as glTF
-    defines it. moderngl offers only repeat or clamp: a MIRRORED_REPEAT axis is clamped here and
+    The mip chain is made on the CPU (:mod:`skinrender.renderer.mipmaps`): llvmpipe would
+    generate its mipmap code again in every process. Rows are uploaded top row first, so texture
+    coordinate v = 0 is the image's top row, as glTF defines it. moderngl offers only repeat or clamp: a MIRRORED_REPEAT axis is clamped here and
     folded in the shader (material.glsl), which gives the same texels, filtering included.
     """
     pixels = np.ascontiguousarray(data.pixels, dtype=np.uint8)
@@ -73,11 +77,47 @@ def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 
     magnify = moderngl.NEAREST if data.mag_filter == moderngl.NEAREST else moderngl.LINEAR
     minify = moderngl.LINEAR_MIPMAP_LINEAR if data.min_filter is None else data.min_filter  # GL enums as in glTF
     if minify not in (moderngl.NEAREST, moderngl.LINEAR):
-        texture.build_mipmaps()
+        write_mip_chain(ctx, texture, pixels, data.srgb, internal_format)
         if minify == moderngl.LINEAR_MIPMAP_LINEAR and magnify == moderngl.LINEAR:
             texture.anisotropy = anisotropy
     texture.filter = (minify, magnify)
     return texture
+
+
+GL_TEXTURE_2D, GL_RGBA, GL_UNSIGNED_BYTE = 0x0DE1, 0x1908, 0x1401
+_TEX_IMAGE_2D = ctypes.CFUNCTYPE(
+    None,
+    ctypes.c_uint,
+    ctypes.c_int,
+    ctypes.c_int,
+    ctypes.c_int,
+    ctypes.c_int,
+    ctypes.c_int,
+    ctypes.c_uint,
+    ctypes.c_uint,
+    ctypes.c_void_p,
+)
+
+
+def write_mip_chain(
+    ctx: moderngl.Context, texture: moderngl.Texture, pixels: np.ndarray, srgb: bool, internal_format: int
+) -> None:
+    """Give ``texture`` (level 0: ``pixels``) the levels :func:`~skinrender.renderer.mipmaps.mip_chain`
+    makes. moderngl writes only levels that exist, so each is allocated and written with
+    glTexImage2D, on the unit moderngl binds its own uploads to; where the context's function
+    loader is not at hand (another moderngl), the driver generates them."""
+    load = getattr(getattr(ctx.mglo, "_context", None), "load_opengl_function", None)
+    address = load("glTexImage2D") if load is not None else 0
+    if not address:
+        texture.build_mipmaps()
+        return
+    tex_image_2d = _TEX_IMAGE_2D(address)
+    texture.use(location=ctx.default_texture_unit)
+    for level, (image, (width, height)) in enumerate(zip(mip_chain(pixels, srgb), level_sizes(*texture.size)), 1):
+        data = np.ascontiguousarray(image)
+        tex_image_2d(
+            GL_TEXTURE_2D, level, internal_format, width, height, 0, GL_RGBA, GL_UNSIGNED_BYTE, data.ctypes.data
+        )
 
 
 class GpuMesh:
