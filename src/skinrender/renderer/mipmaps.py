@@ -8,7 +8,7 @@ halves exactly), edges clamped, across then down, with weights in 256ths. A line
 codes are lerped in llvmpipe's fixed point, so its levels are llvmpipe's exactly; an sRGB
 texture is filtered in floating point, its colour in linear light, and rounded to the nearest
 code: within a code or two of llvmpipe's, whose sRGB encoding is an approximation
-(tests/gl/test_mipmaps.py).
+(tests/gl/test_texture_mipmaps.py).
 """
 
 from __future__ import annotations
