@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import importlib
 import multiprocessing
+import os
 import queue
 import signal
+import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -49,6 +51,17 @@ def _worker_main(worker: int, todo, events) -> None:
                     events.put(("frames", worker, FramesDone(key, done)))
 
                 events.put(("result", worker, session.execute(item, progress)))
+    # Told to stop, with its work reported and its context released: leave at once. The
+    # interpreter's teardown (every module, the driver's libraries) takes a worker 0.05 - 0.1 s,
+    # which the batch waits for before it reports.
+    events.close()
+    events.join_thread()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass  # a reader that left: nothing more can be said
+    os._exit(0)
 
 
 def _warm_up() -> None:
