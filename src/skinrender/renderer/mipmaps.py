@@ -2,7 +2,7 @@
 
 llvmpipe generates the code of its mipmap blit again in every process, for every texture format
 and power-of-two-ness: 0.05 - 0.15 s each, more than a still's first frame spends drawing, where
-numpy makes a 1024 x 1024 texture's chain in about 0.02 s. Each level is the level above it
+numpy makes a 1024 x 1024 texture's chain in 0.02 - 0.04 s. Each level is the level above it
 resampled as that blit does: bilinear at the centre of each new texel (a 2 x 2 box where a side
 halves exactly), edges clamped, across then down, with weights in 256ths. A linear texture's
 codes are lerped in llvmpipe's fixed point, so its levels are llvmpipe's exactly; an sRGB
@@ -23,13 +23,14 @@ ENCODE_STEPS = 65535
 
 
 @cache
-def _tables() -> tuple[np.ndarray, np.ndarray]:
-    """sRGB code -> linear value, and linear value in steps of 1 / ENCODE_STEPS -> nearest sRGB code."""
+def _tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """sRGB code -> linear value, code -> code / 255 (alpha), and linear value in steps of
+    1 / ENCODE_STEPS -> nearest sRGB code."""
     code = np.arange(256) / 255.0
     decode = np.where(code <= 0.04045, code / 12.92, ((code + 0.055) / 1.055) ** 2.4).astype(np.float32)
     linear = np.arange(ENCODE_STEPS + 1) / ENCODE_STEPS
     encoded = np.where(linear <= 0.0031308, linear * 12.92, 1.055 * linear ** (1 / 2.4) - 0.055)
-    return decode, np.rint(encoded * 255.0).astype(np.uint8)
+    return decode, code.astype(np.float32), np.rint(encoded * 255.0).astype(np.uint8)
 
 
 def level_sizes(width: int, height: int) -> list[tuple[int, int]]:
@@ -53,10 +54,18 @@ def _taps(old: int, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _resample(values: np.ndarray, axis: int, size: int) -> np.ndarray:
     """``values`` ((h, w, c), float32 or int32 codes) resampled to ``size`` texels along
     ``axis``; codes with llvmpipe's fixed-point lerp, rounded to the nearest code."""
-    if values.shape[axis] == size:
+    old = values.shape[axis]
+    if old == size:
         return values
-    first, second, weight = _taps(values.shape[axis], size)
-    weight = weight.reshape([-1 if a == axis else 1 for a in range(values.ndim)])
+    if old == 2 * size:  # halfway between texels 2i and 2i + 1 (weight 128): slices, no gather
+        even, odd = [slice(None)] * values.ndim, [slice(None)] * values.ndim
+        even[axis], odd[axis] = slice(0, None, 2), slice(1, None, 2)
+        low, high = values[tuple(even)], values[tuple(odd)]
+        if values.dtype == np.int32:
+            return low + ((high - low + 1) >> 1)
+        return (low + high) * np.float32(0.5)
+    first, second, taps = _taps(old, size)
+    weight = taps.reshape([-1 if a == axis else 1 for a in range(values.ndim)])
     low = np.take(values, first, axis=axis)
     step = np.take(values, second, axis=axis) - low
     if values.dtype == np.int32:
@@ -69,14 +78,15 @@ def mip_chain(pixels: np.ndarray, srgb: bool) -> list[np.ndarray]:
 
     ``srgb``: the colour channels are sRGB codes, filtered in linear light (alpha is linear).
     """
-    decode, encode = _tables()
+    decode, unit, encode = _tables()
     levels = []
     level = pixels
     for width, height in level_sizes(pixels.shape[1], pixels.shape[0]):
         if srgb:
-            values = decode[level]
-            values[..., 3] = level[..., 3] * np.float32(1 / 255)
-            values = _resample(_resample(values, 1, width), 0, height)
+            values = np.take(decode, level)
+            values[..., 3] = np.take(unit, level[..., 3])
+            # down first: the same sums to float rounding, and the rows then stay contiguous
+            values = _resample(_resample(values, 0, height), 1, width)
             level = np.empty((height, width, 4), np.uint8)
             level[..., :3] = encode[(values[..., :3] * np.float32(ENCODE_STEPS) + np.float32(0.5)).astype(np.uint16)]
             level[..., 3] = values[..., 3] * np.float32(255) + np.float32(0.5)
