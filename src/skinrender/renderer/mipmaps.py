@@ -4,10 +4,10 @@ llvmpipe generates the code of its mipmap blit again in every process, for every
 and power-of-two-ness: 0.05 - 0.15 s each, more than a still's first frame spends drawing, where
 numpy makes a 1024 x 1024 texture's chain in 0.02 - 0.04 s. Each level is the level above it
 resampled as that blit does: bilinear at the centre of each new texel (a 2 x 2 box where a side
-halves exactly), edges clamped, across then down, with weights in 256ths. A linear texture's
-codes are lerped in llvmpipe's fixed point, so its levels are llvmpipe's exactly; an sRGB
-texture is filtered in floating point, its colour in linear light, and rounded to the nearest
-code: within a code or two of llvmpipe's, whose sRGB encoding is an approximation
+halves exactly), edges clamped, with weights in 256ths. A linear texture's codes are lerped in
+llvmpipe's fixed point, across then down, so its levels are llvmpipe's exactly; an sRGB texture
+is filtered in floating point, its colour in linear light, and rounded to the nearest code:
+within a few codes of llvmpipe's, whose sRGB encoding is an approximation
 (tests/gl/test_texture_mipmaps.py).
 """
 
