@@ -4,6 +4,8 @@ Basis Universal's encoder (fixtures/ktx2/make_ktx2.py) decode to their source wi
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -81,3 +83,23 @@ def test_a_ktx2_image_under_a_core_source_is_refused_naming_the_extension(tmp_pa
     doc, blob = textured_quad([(data, "image/ktx2")], {"source": 0}, [], [])
     with pytest.raises(UnsupportedFeatureError, match=r"images\[0\]: is a KTX2 .* core source, which must be PNG"):
         load_asset(builders.save_dict(doc, blob, tmp_path, "quad", "glb"))
+
+
+def test_a_file_without_ktx2_images_loads_without_importing_the_transcoder(tmp_path):
+    # Every load asks whether the transcoder is installed; importing it costs a still about 0.06 s.
+    path = builders.save(builders.two_bone_strip(), tmp_path, "strip")
+    code = (
+        "import sys; from skinrender.gltf import load_asset; "
+        f"load_asset({str(path)!r}); print('opengl_basisu' in sys.modules)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["False"]
+
+
+def test_a_transcoder_that_is_found_but_does_not_import_refuses_the_image(tmp_path, monkeypatch):
+    monkeypatch.setattr("skinrender.gltf.ktx2.decoder", lambda: None)
+    with pytest.raises(
+        UnsupportedFeatureError, match=r"images\[0\]: .*install it \(pip install 'skinrender\[ktx2\]'\)"
+    ):
+        load_asset(quad_with(tmp_path, (KTX2_FILES / "gradient_etc1s.ktx2").read_bytes()))

@@ -20,7 +20,7 @@ BASISU = ["KHR_texture_basisu"]
 @pytest.fixture
 def no_decoder(monkeypatch):
     """Load as where the optional KTX2 transcoder (opengl_basisu) is not installed."""
-    monkeypatch.setattr("skinrender.gltf.load.decoder", lambda: None)
+    monkeypatch.setattr("skinrender.gltf.load.installed", lambda: False)
 
 
 def save(tmp_path, images, texture, used, required, occlusion=True) -> str:

@@ -17,7 +17,7 @@ OTHER = 255 - CHECKER  # a fallback that differs from the WebP everywhere
 @pytest.fixture
 def no_decoder(monkeypatch):
     """Load as where the optional KTX2 transcoder (opengl_basisu) is not installed."""
-    monkeypatch.setattr("skinrender.gltf.load.decoder", lambda: None)
+    monkeypatch.setattr("skinrender.gltf.load.installed", lambda: False)
 
 
 def load(tmp_path, *args):

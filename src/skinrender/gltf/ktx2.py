@@ -7,23 +7,32 @@ Without it KTX2 images are refused by name, as before.
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 from types import ModuleType
 
 import numpy as np
 
 from skinrender.errors import GltfLoadError
+from skinrender.gltf.texture_sources import refuse_ktx2
 from skinrender.limits import Limits, check_limit
 
-__all__ = ["decode_ktx2", "decoder"]
+__all__ = ["decode_ktx2", "decoder", "installed"]
+TRANSCODER = "opengl_basisu"
+
+
+def installed() -> bool:
+    """Whether the transcoder is installed, found without importing it: the import costs about
+    0.06 s, which only a file with a KTX2 image to decode should pay (every load asks)."""
+    return importlib.util.find_spec(TRANSCODER) is not None
 
 
 def decoder() -> ModuleType | None:
-    """The ``opengl_basisu`` module, or None when it is not installed."""
+    """The ``opengl_basisu`` module, or None when it is not installed (or cannot be imported)."""
     try:
-        import opengl_basisu
+        return importlib.import_module(TRANSCODER)
     except ImportError:
         return None
-    return opengl_basisu
 
 
 def decode_ktx2(path: str, where: str, data: bytes, limits: Limits) -> np.ndarray:
@@ -34,7 +43,8 @@ def decode_ktx2(path: str, where: str, data: bytes, limits: Limits) -> np.ndarra
     damaged data is a GltfLoadError naming ``where``.
     """
     basisu = decoder()
-    assert basisu is not None, "decode_ktx2 is called only when decoder() found the transcoder"
+    if basisu is None:  # installed() found it, but it does not import: as if it were not there
+        raise refuse_ktx2(path, where)
     try:
         texture = basisu.open(data)
     except basisu.BasisuError as error:

@@ -31,7 +31,7 @@ from skinrender.gltf.build_nodes import build_nodes
 from skinrender.gltf.decode_draco import decode_draco
 from skinrender.gltf.decode_meshopt import decode_meshopt_views, is_fallback_buffer
 from skinrender.gltf.document import Document, read_document, read_uri
-from skinrender.gltf.ktx2 import decoder
+from skinrender.gltf.ktx2 import installed
 from skinrender.gltf.tangents import with_generated_tangents
 from skinrender.gltf.validate import check_extensions, check_limits, validate
 from skinrender.limits import Limits
@@ -64,7 +64,7 @@ def load_asset(
     issues = validate(root)
     if issues:
         raise GltfValidationError(doc.path, issues)
-    basisu = "decode" if decoder() is not None else "describe" if ktx2 else "refuse"
+    basisu = "decode" if installed() else "describe" if ktx2 else "refuse"
     warnings = check_extensions(root, doc.path, basisu)
     check_limits(root, doc.path, limits)
     buffers = _load_buffers(doc, limits)
