@@ -28,11 +28,12 @@ if TYPE_CHECKING:
 # benchmarks/RESULTS.md: what one more worker costs before it repays anything (its process,
 # imports and GL context, and the shader code it compiles again for every model: llvmpipe, which
 # already renders with every core, compiles per process), a job's own set-up, and a frame's cost
-# per pixel (512x512 lit: about 0.05 s). There (benchmarks/bench_batch.py), 2 workers broke even
-# with 1 at about 1.8 s of estimated work (12 stills), lost up to 17 % at 1.5 s (10 Khronos
-# models) and won 12 % at 7.3 s (48 stills). Rough on purpose: they decide between one worker and
-# more, not a schedule.
-WORKER_START_SECONDS = 1.5
+# per pixel (512x512 lit: about 0.05 s). There, with texture mip chains made on the CPU (no
+# mipmap code generated per worker), 2 workers tied with 1 at 2 stills (about 0.3 s of estimated
+# work), lost 5 % at 3 (0.46 s), and won 11 % at 5 (0.76 s), 16 % at 12 (1.8 s) and 22 % on the
+# 10 Khronos models (1.5 s). Rough on purpose: they decide between one worker and more, not a
+# schedule.
+WORKER_START_SECONDS = 0.35
 JOB_SECONDS = 0.1
 PIXEL_SECONDS = 2e-7
 
