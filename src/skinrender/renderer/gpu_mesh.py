@@ -63,8 +63,9 @@ def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 
 
     The mip chain is made on the CPU (:mod:`skinrender.renderer.mipmaps`): llvmpipe would
     generate its mipmap code again in every process. Rows are uploaded top row first, so texture
-    coordinate v = 0 is the image's top row, as glTF defines it. moderngl offers only repeat or clamp: a MIRRORED_REPEAT axis is clamped here and
-    folded in the shader (material.glsl), which gives the same texels, filtering included.
+    coordinate v = 0 is the image's top row, as glTF defines it. moderngl offers only repeat or
+    clamp: a MIRRORED_REPEAT axis is clamped here and folded in the shader (material.glsl), which
+    gives the same texels, filtering included.
     """
     pixels = np.ascontiguousarray(data.pixels, dtype=np.uint8)
     if pixels.ndim != 3 or pixels.shape[2] != 4:
