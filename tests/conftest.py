@@ -26,6 +26,14 @@ def _gl_session():
 
 
 @pytest.fixture
+def strip(tmp_path):
+    """A two-bone strip (tests/fixtures/builders.py) saved as ``tmp_path/strip.glb``: its path."""
+    from tests.fixtures import builders
+
+    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
+
+
+@pytest.fixture
 def gl_ctx(_gl_session):
     """The session's GL context, checked for errors before and after each test."""
     assert _gl_session.error == "GL_NO_ERROR"

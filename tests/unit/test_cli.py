@@ -13,11 +13,6 @@ from skinrender.errors import OptionError
 from tests.fixtures import builders
 
 
-@pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
-
-
 def test_help_documents_the_exit_codes(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["--help"])

@@ -42,11 +42,6 @@ def fake_gl(monkeypatch):
 
 
 @pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
-
-
-@pytest.fixture
 def repaired(tmp_path):
     """A model whose weights the loader renormalises (with a warning)."""
     return str(builders.save(builders.unnormalised_weights(), tmp_path, "w", "glb"))

@@ -92,11 +92,6 @@ def assert_escaped(text: str, *names: str) -> None:
         assert name.replace("\x1b", "\\x1b").replace("\x07", "\\x07") in text
 
 
-@pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
-
-
 # --- closed descriptors --------------------------------------------------------------------------
 
 

@@ -36,11 +36,6 @@ def fake_gl(monkeypatch):
     monkeypatch.setattr(skinrender.renderer, "RenderDevice", FakeRenderDevice)
 
 
-@pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
-
-
 def names(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir())
 

@@ -17,7 +17,6 @@ from skinrender.loading import load_model
 from skinrender.pipeline import _hull, prepare
 from skinrender.posing import resolve_timeline, world_poses
 from skinrender.timing import EntryTiming, bounding_frames, plan_frames
-from tests.fixtures import builders
 
 MANY = 10**12  # above Limits.max_frames: these plans are never rendered frame by frame
 
@@ -98,11 +97,6 @@ def kept_frames(plan, timeline):
         return [entry_timing(e, timeline.clips[e.clip]) for e in entries]
 
     return bounding_frames(plan, timings(timeline.entries), [timings(layer.entries) for layer in timeline.layers])
-
-
-@pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
 
 
 @pytest.fixture

@@ -43,11 +43,6 @@ class FakeRenderer:
                 yield FakeFrame(np.full((self.height, self.width, 4), value / 255, np.float32))
 
 
-@pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
-
-
 class FakeDevice:
     """pipeline.run's device: makes FakeRenderers and keeps them in ``log``."""
 

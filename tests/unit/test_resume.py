@@ -19,7 +19,6 @@ from skinrender.job import OutputSpec
 from skinrender.output import open_writer, parse_target
 from skinrender.output.completeness import video_frames
 from skinrender.pipeline import run
-from tests.fixtures import builders
 from tests.unit.test_cli_run import SMALL, FakeRenderDevice
 from tests.unit.test_pipeline import FakeDevice, FakeRenderer, job_for
 
@@ -27,11 +26,6 @@ from tests.unit.test_pipeline import FakeDevice, FakeRenderer, job_for
 @pytest.fixture(autouse=True)
 def fake_gl(monkeypatch):
     monkeypatch.setattr(skinrender.renderer, "RenderDevice", FakeRenderDevice)
-
-
-@pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
 
 
 def _render(strip, out, frames, report, *more):

@@ -18,7 +18,6 @@ from pathlib import Path
 import pytest
 
 from skinrender.output.video import HANG_BASE_SECONDS, HANG_SECONDS_PER_MIB, INTERRUPT_GRACE_SECONDS
-from tests.fixtures import builders
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNNER = (
@@ -34,11 +33,6 @@ STUBS = {
     "hangs": 'sleep 1000 &\necho $$ $! > "$0.pids"\nwait\n',  # never reads its input, never ends
     "xfsz": "kill -XFSZ $$\n",  # what the kernel does to a writer past `ulimit -f`
 }
-
-
-@pytest.fixture
-def strip(tmp_path):
-    return str(builders.save(builders.two_bone_strip(), tmp_path, "strip", "glb"))
 
 
 def _stub(tmp_path: Path, name: str) -> Path:
