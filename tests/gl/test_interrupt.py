@@ -13,6 +13,7 @@ import imageio.v3 as iio
 import imageio_ffmpeg
 import numpy as np
 import pytest
+from PIL import Image
 
 pytestmark = pytest.mark.gl
 
@@ -137,6 +138,38 @@ def test_an_interrupted_batch_leaves_no_temporary_files(gl_ctx, tmp_path):
     assert code == 130, err
     left = sorted(p.name for p in tmp_path.iterdir())
     assert left in (["jobs.toml"], ["jobs.toml", "whole.webm"]), left  # no .part, no chunk folder
+
+
+def test_a_closed_terminal_stops_a_batch_and_its_workers_as_ctrl_c_does(gl_ctx, tmp_path):
+    # The terminal's SIGHUP reaches its whole process group: the batch and every worker.
+    manifest = tmp_path / "jobs.toml"
+    manifest.write_text(
+        f'[defaults]\nsize = "256x256"\nmsaa = 0\nframes = {FRAMES}\nanim = "rumba"\n'
+        '[[job]]\nout = "a/####.png"\n[[job]]\nout = "b/####.png"\n'
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-m", "skinrender", "batch", str(manifest), "--workers", "2", "--quiet"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    folders = [tmp_path / "a", tmp_path / "b"]
+    wait_for(lambda: all(f.is_dir() and any(f.glob("*.png")) for f in folders), process, 60)
+    os.killpg(process.pid, signal.SIGHUP)
+    try:
+        _, err = process.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        pytest.fail("still running 10 s after SIGHUP")
+    assert process.returncode == 130, err.decode()
+    for folder in folders:
+        names = sorted(p.name for p in folder.iterdir())
+        assert names == [f"{i:04d}.png" for i in range(len(names))], names  # whole frames, no temporaries
+        for name in names:
+            with Image.open(folder / name) as image:
+                assert image.size == (256, 256)
 
 
 def test_an_interrupted_batch_video_is_finished_without_its_temporary(gl_ctx, tmp_path):

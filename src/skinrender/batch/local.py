@@ -1,7 +1,10 @@
 """Local worker processes: each holds one GL context for its lifetime and takes whole groups.
 
-Processes are started with the "spawn" method: a GL context (and the driver threads behind it)
-does not survive ``fork``. The parent puts groups of work items on one queue; a worker takes a
+A worker is forked where that is safe (:func:`start_method`): it then starts in milliseconds with
+every module the parent imported, where a spawned one pays a fresh interpreter and its imports
+(0.3 - 0.5 s on the 2-core machine of benchmarks/RESULTS.md). A process that has loaded a GL
+driver is never forked: a context, and the driver threads behind it, do not survive ``fork``.
+The parent puts groups of work items on one queue; a worker takes a
 group, runs its items in order in one WorkerSession (so the group's model is loaded once) and
 reports frame progress and results on an event queue. A worker that dies (a driver crash) fails
 only the items it held, and is replaced.
@@ -21,27 +24,59 @@ import os
 import queue
 import signal
 import sys
+import threading
 import time
+import warnings
 from collections import deque
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from skinrender.batch.processes import descendants, kill
 from skinrender.batch.session import WorkerSession
 from skinrender.batch.work import FramesDone, TaskResult, WorkItem, time_allowed
 
+if TYPE_CHECKING:
+    from multiprocessing.context import ForkContext, SpawnContext
+
 POLL_SECONDS = 0.5  # how often a silent parent checks that its workers are alive
 STOP_SECONDS = 10.0
 STUCK_GRACE_SECONDS = 2.0  # a stuck worker's time to unwind after SIGTERM, then for its encoder's end
+GL_LIBRARIES = ("libEGL", "libGL", "libOSMesa")  # file name prefixes; DRI drivers end in _dri.so
+# What every job imports, whatever it renders: a worker imports them while the batch plans.
+WARM_MODULES = ("skinrender.pipeline", "skinrender.renderer.renderer", "skinrender.output.sequence", "PIL.Image")
+
+
+def start_method() -> str:
+    """How an executor made now starts its workers: "fork" on Linux while this process runs no
+    other Python thread and has loaded no GL driver, else "spawn"."""
+    if sys.platform != "linux" or threading.active_count() > 1 or gl_driver_loaded():
+        return "spawn"
+    return "fork"
+
+
+def gl_driver_loaded() -> bool:
+    """Whether a GL library (EGL, GL, OSMesa, a DRI driver) is mapped into this process: a context
+    was made here, by skinrender or by the program that called it."""
+    try:
+        with open("/proc/self/maps") as maps:
+            names = {line.rpartition("/")[2] for line in maps}
+    except OSError:
+        return True  # cannot tell: assume the worst
+    return any(name.startswith(GL_LIBRARIES) or "_dri.so" in name for name in names)
 
 
 def _worker_main(worker: int, todo, events) -> None:
     """The loop of one worker process; a None group tells it to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides how to stop on Ctrl-C
     # The parent stops a busy worker with SIGTERM: unwind (not die) so that its writer removes its
-    # temporary file or finishes the video it holds, and the GL context is released.
-    signal.signal(signal.SIGTERM, _exit_cleanly)
+    # temporary file or finishes the video it holds, and the GL context is released. A closed
+    # terminal (SIGHUP, whose handler a forked worker would otherwise take from the CLI) alike.
+    for stop in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if stop is not None:
+            signal.signal(stop, _exit_cleanly)
     _warm_up()
     with WorkerSession() as session:
+        session.open_device()
         while (group := todo.get()) is not None:
             events.put(("take", worker, [item.key for item in group]))
             for item in group:
@@ -65,11 +100,11 @@ def _worker_main(worker: int, todo, events) -> None:
 
 
 def _warm_up() -> None:
-    """What the first job needs whatever it is: the rendering modules and the studio light. The
-    first worker starts before the parent has planned the manifest, so this overlaps with that."""
+    """What the first job needs whatever it is: WARM_MODULES and the studio light. The first
+    worker starts before the parent has planned the manifest, so this overlaps with that."""
     from skinrender.renderer.studio_light import packaged
 
-    for module in ("skinrender.pipeline", "skinrender.renderer.renderer"):
+    for module in WARM_MODULES:
         importlib.import_module(module)
     packaged()
 
@@ -86,7 +121,11 @@ class LocalExecutor:
 
     def __init__(self, workers: int, job_timeout: float | None = None) -> None:
         self.job_timeout = job_timeout
-        self._mp = multiprocessing.get_context("spawn")
+        # One start method for all its workers, replacements too: a queue made for forked workers
+        # cannot be handed to a spawned one. multiprocessing resets its queues' threads in a fork.
+        self._mp: ForkContext | SpawnContext = (
+            multiprocessing.get_context("fork") if start_method() == "fork" else multiprocessing.get_context("spawn")
+        )
         self._todo = self._mp.Queue()
         self._events = self._mp.Queue()
         self._processes: dict[int, multiprocessing.process.BaseProcess] = {}
@@ -160,7 +199,12 @@ class LocalExecutor:
         process = self._mp.Process(
             target=_worker_main, args=(worker, self._todo, self._events), name=f"skinrender-batch-{worker}", daemon=True
         )
-        process.start()
+        with warnings.catch_warnings():
+            # Python 3.12+ warns of any fork in a process with threads. Ours are numpy's idle BLAS
+            # pool, which stops itself across a fork, and the queues' feeders, which multiprocessing
+            # resets in the child; a caller's own thread makes start_method spawn.
+            warnings.filterwarnings("ignore", r".*multi-threaded, use of fork\(\)", DeprecationWarning)
+            process.start()
         self._processes[worker] = process
 
     def _replace_dead_workers(self) -> None:

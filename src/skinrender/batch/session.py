@@ -118,6 +118,15 @@ class WorkerSession:
             self._draw_list, self._model_key = build_draw_list(self._asset), key
         return self._asset, self._draw_list
 
+    def open_device(self) -> None:
+        """Open the GL context of a job on the default backend and device now, before the first
+        job comes (a worker waits for the batch's planning meanwhile). A context that cannot be
+        made is left for that job to fail on, with its message."""
+        try:
+            self._device_for(RenderJob(model=None, timeline=None)).open()
+        except SkinrenderError:
+            self._release_device()
+
     def _device_for(self, job: RenderJob) -> RenderDevice:
         from skinrender.renderer import RenderDevice
 

@@ -34,6 +34,10 @@ class RenderDevice:
 
     @property
     def ctx(self) -> moderngl.Context:
+        return self.open()
+
+    def open(self) -> moderngl.Context:
+        """The context, created now if it is not yet (otherwise it is made on first use)."""
         if self._ctx is None:
             self._ctx = create_context(self.backend, self.device)
         return self._ctx
