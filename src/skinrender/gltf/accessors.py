@@ -15,6 +15,7 @@ from skinrender.limits import Limits, check_limit
 
 __all__ = [
     "COMPONENT_DTYPES",
+    "FLOAT",
     "TYPE_SIZES",
     "AccessorReader",
     "accessor_issues",
@@ -36,6 +37,7 @@ TYPE_SHAPES = {
     "MAT4": (4, 4),
 }
 TYPE_SIZES = {name: c * r for name, (c, r) in TYPE_SHAPES.items()}
+FLOAT = 5126  # componentType of 32-bit floats
 
 
 def element_layout(component_type: int, type_name: str) -> tuple[int, int, int, int, int]:
@@ -138,6 +140,7 @@ class AccessorReader:
         self._path = path
         self._limits = limits
         self._cache: dict[int, np.ndarray] = {}
+        self._floats: dict[int, np.ndarray] = {}  # buffer index -> its bytes as little-endian float32
 
     def read(self, index: int) -> np.ndarray:
         """Return accessors[index] as a read-only (count, components) array.
@@ -151,6 +154,38 @@ class AccessorReader:
             out.flags.writeable = False
             self._cache[index] = out
         return self._cache[index]
+
+    def read_flat(self, index: int) -> np.ndarray:
+        """Return accessors[index]'s components in order, 1-D and read-only: ``read(index).reshape(-1)``.
+
+        A tightly packed float accessor that is neither sparse nor stood in for (key times and values
+        as exporters write them) is a view of its buffer, neither copied nor cached: a caller that
+        joins many of them (``np.concatenate``) copies each value once. Its dtype is then
+        little-endian float32, which is ``read``'s dtype on little-endian machines.
+        """
+        acc = self._root["accessors"][index]
+        if acc["componentType"] == FLOAT and "bufferView" in acc and "sparse" not in acc and index not in self._decoded:
+            width = TYPE_SIZES[acc["type"]]
+            view = self._root["bufferViews"][acc["bufferView"]]
+            start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+            if view.get("byteStride", 4 * width) == 4 * width and start % 4 == 0:
+                count = acc["count"]
+                check_limit(
+                    self._limits,
+                    "max_accessor_bytes",
+                    count * width * 4,
+                    self._path,
+                    f"accessors[{index}]",
+                    "decoded bytes",
+                )
+                buffer = view["buffer"]
+                if buffer not in self._floats:
+                    data = self._buffers[buffer]
+                    floats = np.frombuffer(data, "<f4", len(data) // 4)
+                    floats.flags.writeable = False  # a bytearray's view would be writeable
+                    self._floats[buffer] = floats
+                return self._floats[buffer][start // 4 : start // 4 + count * width]
+        return self.read(index).reshape(-1)
 
     def _decode(self, index: int) -> np.ndarray:
         acc = self._root["accessors"][index]

@@ -8,7 +8,7 @@ where the data is decoded, in ``build_*``.
 from __future__ import annotations
 
 from skinrender.errors import UnsupportedFeatureError
-from skinrender.gltf.accessors import TYPE_SIZES, accessor_issues, buffer_view_issues
+from skinrender.gltf.accessors import FLOAT, TYPE_SIZES, accessor_issues, buffer_view_issues
 from skinrender.gltf.build_lights import light_issues
 from skinrender.gltf.decode_draco import draco_decoded_sizes, draco_issues
 from skinrender.gltf.decode_meshopt import meshopt_decoded_sizes, meshopt_issues
@@ -40,7 +40,6 @@ REFUSAL_HINTS = {
     "(pip install 'skinrender[ktx2]') or re-export with PNG, JPEG or WebP textures "
     "(`skinrender info` still describes the file)"
 }
-FLOAT = 5126
 ATTRIBUTE_TYPES = {
     "POSITION": ("VEC3",),
     "NORMAL": ("VEC3",),
