@@ -24,6 +24,7 @@ __all__ = [
 ]
 
 COMPONENT_DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
+COMPONENT_SIZES = {ctype: np.dtype(name).itemsize for ctype, name in COMPONENT_DTYPES.items()}
 # three.js getNormalizedComponentScale: signed values clamp at -1 (e.g. -128 / 127).
 NORMALIZED_SCALE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
 # (columns, rows) of each element; vectors are one column.
@@ -47,7 +48,7 @@ def element_layout(component_type: int, type_name: str) -> tuple[int, int, int, 
     not 9; vectors are tightly packed.
     """
     cols, rows = TYPE_SHAPES[type_name]
-    size = np.dtype(COMPONENT_DTYPES[component_type]).itemsize
+    size = COMPONENT_SIZES[component_type]
     col_bytes = rows * size if cols == 1 else -(-rows * size // 4) * 4
     return cols, rows, size, col_bytes, cols * col_bytes
 
@@ -102,7 +103,7 @@ def accessor_issues(root: dict, index: int) -> Issues:
         if n > count:
             issues.append((f"{where}.sparse.count", f"{n:,} is more than the accessor's count {count:,}"))
         for part, item in (
-            ("indices", np.dtype(COMPONENT_DTYPES[sparse["indices"]["componentType"]]).itemsize),
+            ("indices", COMPONENT_SIZES[sparse["indices"]["componentType"]]),
             ("values", element),
         ):
             ref = sparse[part]

@@ -234,15 +234,20 @@ def _skin_issues(root: dict) -> Issues:
 
 def _animation_issues(root: dict) -> Issues:
     issues: Issues = []
-    nodes = root.get("nodes", [])
+    nodes, accessors = root.get("nodes", []), root.get("accessors", [])
     for a, anim in enumerate(root.get("animations", [])):
         label = f"animation {anim['name']!r}" if "name" in anim else f"animation {a}"
         samplers = anim["samplers"]
+        # JSON paths are formatted only for an issue: files have thousands of channels, few issues.
         for c, channel in enumerate(anim["channels"]):
-            where = f"animations[{a}].channels[{c}]"
             s = channel["sampler"]
             if s >= len(samplers):
-                issues.append((f"{where}.sampler", f"index {s} out of range ({label} has {len(samplers)} samplers)"))
+                issues.append(
+                    (
+                        f"animations[{a}].channels[{c}].sampler",
+                        f"index {s} out of range ({label} has {len(samplers)} samplers)",
+                    )
+                )
                 continue
             node, path = channel["target"]["node"], channel["target"]["path"]
             sampler = samplers[s]
@@ -250,16 +255,22 @@ def _animation_issues(root: dict) -> Issues:
             if path == "weights":
                 components = morph_target_count(root, nodes[node]["mesh"]) if "mesh" in nodes[node] else 0
                 if components == 0:
-                    issues.append((f"{where}.target", f"animates weights of node {node}, which has no morph targets"))
+                    issues.append(
+                        (
+                            f"animations[{a}].channels[{c}].target",
+                            f"animates weights of node {node}, which has no morph targets",
+                        )
+                    )
                     continue
-            inp, out = _accessor(root, sampler["input"]), _accessor(root, sampler["output"])
-            sampler_where = f"animations[{a}].samplers[{s}]"
+            inp, out = accessors[sampler["input"]], accessors[sampler["output"]]
             if inp["type"] != "SCALAR" or inp["componentType"] != FLOAT:
-                issues.append((f"{sampler_where}.input", f"accessors[{sampler['input']}] must be SCALAR float"))
+                issues.append(
+                    (f"animations[{a}].samplers[{s}].input", f"accessors[{sampler['input']}] must be SCALAR float")
+                )
             if out["type"] != OUTPUT_TYPES[path]:
                 issues.append(
                     (
-                        f"{sampler_where}.output",
+                        f"animations[{a}].samplers[{s}].output",
                         f"accessors[{sampler['output']}] is {out['type']}, {path} needs {OUTPUT_TYPES[path]}",
                     )
                 )
@@ -273,7 +284,7 @@ def _animation_issues(root: dict) -> Issues:
                 )
                 issues.append(
                     (
-                        f"{sampler_where}.output",
+                        f"animations[{a}].samplers[{s}].output",
                         f"accessors[{sampler['output']}] has {out['count']} values, expected {expected} ({detail})",
                     )
                 )
