@@ -216,9 +216,9 @@ class _Outputs:
         joined = np.concatenate(self._parts, dtype=np.float64).reshape(shape)
         counts = self._counts
         starts = _segments(counts)
-        self.finite: list[bool] = np.logical_and.reduceat(
-            np.isfinite(joined.reshape(len(joined), -1)).all(axis=1), starts
-        ).tolist()
+        # Over the flat components, sampler by sampler: a reduction along each short key is slower.
+        per_key = 3 * self.width if self.cubic else self.width
+        self.finite: list[bool] = np.logical_and.reduceat(np.isfinite(joined).reshape(-1), starts * per_key).tolist()
         kept = [keep[t] for t in self._inputs]
         if any(k is not None for k in kept):
             joined = joined[np.concatenate([np.ones(n, bool) if k is None else k for k, n in zip(kept, counts)])]
