@@ -154,6 +154,7 @@ class _Inputs:
         return slot
 
     def check(self) -> None:
+        """Check every input in one pass over their joined times; set the attributes above."""
         joined = np.concatenate(self._parts, dtype=np.float64)
         starts = _segments(self._counts)
         finite = np.logical_and.reduceat(np.isfinite(joined), starts)
