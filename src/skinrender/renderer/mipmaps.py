@@ -2,13 +2,16 @@
 
 llvmpipe generates the code of its mipmap blit again in every process, for every texture format
 and power-of-two-ness: 0.05 - 0.15 s each, more than a still's first frame spends drawing, where
-numpy makes a 1024 x 1024 texture's chain in 0.02 - 0.04 s. Each level is the level above it
-resampled as that blit does: bilinear at the centre of each new texel (a 2 x 2 box where a side
-halves exactly), edges clamped, with weights in 256ths. A linear texture's codes are lerped in
-llvmpipe's fixed point, across then down, so its levels are llvmpipe's exactly; an sRGB texture
-is filtered in floating point, its colour in linear light, and rounded to the nearest code:
-within a few codes of llvmpipe's, whose sRGB encoding is an approximation
-(tests/gl/test_texture_mipmaps.py).
+numpy makes a 1024 x 1024 texture's chain in about 0.012 s (sRGB) or 0.002 s (linear). Each level
+is the level above it resampled as that blit does: bilinear at the centre of each new texel (a
+2 x 2 box where a side halves exactly), edges clamped, with weights in 256ths. A linear texture's
+codes are lerped in llvmpipe's fixed point, across then down, so its levels are llvmpipe's
+exactly; an sRGB texture is filtered in floating point, its colour in linear light, and rounded to
+the nearest code: within a few codes of llvmpipe's, whose sRGB encoding is an approximation
+(tests/gl/test_texture_mipmaps.py). A level that halves on both sides (every level of a
+power-of-two texture) is made band by band of rows, from tables, with the general filter's
+roundings: whole levels of float32 would take 12 bytes of temporaries per texel (48 MB for
+1024 x 1024), slow to map in a fresh process.
 """
 
 from __future__ import annotations
@@ -20,6 +23,9 @@ import numpy as np
 # A linear value is encoded through a table of ENCODE_STEPS + 1 steps: one step moves the encoded
 # value by at most 0.05 of a code (12.92, the curve's steepest slope, x 255 / 65535).
 ENCODE_STEPS = 65535
+# New texels per band of a level halved on both sides: the band's temporaries (about 0.6 MB)
+# stay in the cache (measured fastest on 1024 x 1024, sRGB).
+BAND_TEXELS = 4096
 
 
 @cache
@@ -78,19 +84,116 @@ def mip_chain(pixels: np.ndarray, srgb: bool) -> list[np.ndarray]:
 
     ``srgb``: the colour channels are sRGB codes, filtered in linear light (alpha is linear).
     """
-    decode, unit, encode = _tables()
     levels = []
-    level = pixels
+    level = np.ascontiguousarray(pixels, dtype=np.uint8)
     for width, height in level_sizes(pixels.shape[1], pixels.shape[0]):
-        if srgb:
-            values = np.take(decode, level)
-            values[..., 3] = np.take(unit, level[..., 3])
-            # down first: the same sums to float rounding, and the rows then stay contiguous
-            values = _resample(_resample(values, 0, height), 1, width)
-            level = np.empty((height, width, 4), np.uint8)
-            level[..., :3] = encode[(values[..., :3] * np.float32(ENCODE_STEPS) + np.float32(0.5)).astype(np.uint16)]
-            level[..., 3] = values[..., 3] * np.float32(255) + np.float32(0.5)
+        if level.shape[:2] == (2 * height, 2 * width):
+            level = _halve_srgb(level) if srgb else _halve_linear(level)
         else:
-            level = _resample(_resample(level.astype(np.int32), 1, width), 0, height).astype(np.uint8)
+            level = _resample_level(level, srgb, width, height)
         levels.append(level)
     return levels
+
+
+def _band_rows(height: int, width: int) -> int:
+    """Rows in a band of a level halved to (height, width): about BAND_TEXELS texels, one row at
+    least, all of them at most."""
+    return min(height, max(1, BAND_TEXELS // width))
+
+
+def _bands(height: int, width: int) -> list[slice]:
+    """The rows of a level halved to (height, width), band by band: a band's temporaries stay in
+    the cache, where a whole level's would not (64 MB of float32 for 2048 x 2048)."""
+    step = _band_rows(height, width)
+    return [slice(top, min(top + step, height)) for top in range(0, height, step)]
+
+
+def _halve_linear(level: np.ndarray) -> np.ndarray:
+    """``level`` halved on both sides with llvmpipe's fixed-point lerp at weight 128, across then
+    down: ``x + ((y - x + 1) >> 1)``, that is ``(x | y) - ((x ^ y) >> 1)``, here on the four codes of
+    a texel at once (no code borrows from its neighbour: ``x | y >= (x ^ y) >> 1``)."""
+    height, width = level.shape[0] // 2, level.shape[1] // 2
+    texels = level.view(np.uint32).reshape(2 * height, 2 * width)
+    out = np.empty((height, width, 4), np.uint8)
+    halved = out.view(np.uint32).reshape(height, width)
+    step = _band_rows(height, width)
+    across, spare = np.empty((2 * step, width), np.uint32), np.empty((2 * step, width), np.uint32)
+    for band in _bands(height, width):
+        rows = texels[2 * band.start : 2 * band.stop]
+        mean, scratch = across[: len(rows)], spare[: len(rows)]
+        _mean_up(rows[:, 0::2], rows[:, 1::2], mean, scratch)
+        _mean_up(mean[0::2], mean[1::2], halved[band], scratch[: len(rows) // 2])
+    return out
+
+
+_LOW_BITS = np.uint32(0x7F7F7F7F)  # each code's bits after a shift right of the four packed codes
+
+
+def _mean_up(x: np.ndarray, y: np.ndarray, out: np.ndarray, scratch: np.ndarray) -> None:
+    """``out = (x + y + 1) >> 1`` per byte of uint32 texels, without a wider type."""
+    np.bitwise_xor(x, y, out=scratch)
+    np.right_shift(scratch, 1, out=scratch)
+    np.bitwise_and(scratch, _LOW_BITS, out=scratch)
+    np.bitwise_or(x, y, out=out)
+    np.subtract(out, scratch, out=out)
+
+
+@cache
+def _pair_sums() -> tuple[np.ndarray, np.ndarray]:
+    """The float32 sums of two decoded codes, indexed by ``256 * a + b`` (either way round: float
+    addition commutes): of colour codes and of alpha codes."""
+    decode, unit, _ = _tables()
+    return (decode[:, None] + decode[None, :]).ravel(), (unit[:, None] + unit[None, :]).ravel()
+
+
+# A texel of a level halved on both sides is ((a + b) * 0.5 + (c + d) * 0.5) * 0.5 of the decoded
+# values (a, b above c, d: rows halved first), in float32: halving is exact, so it is
+# (pair(a, b) + pair(c, d)) / 4, and its scaled value x 65535 (colour) or x 255 (alpha) is that sum
+# times 65535 / 4 or 255 / 4, both exact in float32: the same roundings, so the same codes.
+_SCALES = np.array([ENCODE_STEPS / 4] * 3 + [255 / 4], np.float32)
+
+
+def _halve_srgb(level: np.ndarray) -> np.ndarray:
+    """``level`` (sRGB colour, linear alpha) halved on both sides, band by band: each pair of codes
+    one above the other is one uint16 looked up in a table of their decoded sums (256 KB), no level
+    is decoded whole, and the lookup writes the pairs of even and odd columns apart, so that their
+    sums are made of contiguous rows."""
+    colour, alpha = _pair_sums()
+    encode = _tables()[2]
+    height, width = level.shape[0] // 2, level.shape[1] // 2
+    step = _band_rows(height, width)
+    rows = level.reshape(2 * height, 8 * width)
+    out = np.empty((height, width, 4), np.uint8)
+    pairs = np.empty((step, 8 * width, 2), np.uint8)  # the codes of a pair side by side: one uint16
+    sums = np.empty((step, 2, width, 4), np.float32)  # [row, column parity, column, channel]
+    halved = np.empty((step, width, 4), np.float32)
+    scaled = np.empty((step, width, 4), np.uint16)
+    for band in _bands(height, width):
+        n = band.stop - band.start
+        codes, pair = rows[2 * band.start : 2 * band.stop], sums[:n]
+        pairs[:n, :, 0], pairs[:n, :, 1] = codes[0::2], codes[1::2]
+        index = pairs[:n].view(np.uint16).reshape(n, width, 2, 4).transpose(0, 2, 1, 3)
+        np.take(colour, index, out=pair, mode="clip")
+        pair[..., 3] = np.take(alpha, index[..., 3], mode="clip")
+        total = np.add(pair[:, 0], pair[:, 1], out=halved[:n])
+        np.multiply(total, _SCALES, out=total)
+        np.add(total, np.float32(0.5), out=total)
+        np.copyto(scaled[:n], total, casting="unsafe")  # truncates, as a cast to an integer does
+        np.take(encode, scaled[:n], out=out[band], mode="clip")
+        out[band, :, 3] = scaled[:n, :, 3]
+    return out
+
+
+def _resample_level(level: np.ndarray, srgb: bool, width: int, height: int) -> np.ndarray:
+    """The level below ``level`` where a side does not halve exactly (npot sizes, a side of 1)."""
+    if not srgb:
+        return _resample(_resample(level.astype(np.int32), 1, width), 0, height).astype(np.uint8)
+    decode, unit, encode = _tables()
+    values = np.take(decode, level)
+    values[..., 3] = np.take(unit, level[..., 3])
+    # down first: the same sums to float rounding, and the rows then stay contiguous
+    values = _resample(_resample(values, 0, height), 1, width)
+    out = np.empty((height, width, 4), np.uint8)
+    out[..., :3] = encode[(values[..., :3] * np.float32(ENCODE_STEPS) + np.float32(0.5)).astype(np.uint16)]
+    out[..., 3] = values[..., 3] * np.float32(255) + np.float32(0.5)
+    return out
