@@ -4,17 +4,19 @@ makes: exactly for a linear texture, within two codes for an sRGB one."""
 from __future__ import annotations
 
 import ctypes
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from skinrender.renderer.gpu_mesh import image_texture
+from skinrender.renderer.gpu_mesh import image_texture, write_levels
 from skinrender.renderer.mipmaps import level_sizes, mip_chain
 from skinrender.renderer.scene import TextureData
 
 pytestmark = pytest.mark.gl
 
-GL_TEXTURE_2D, GL_RGBA, GL_UNSIGNED_BYTE = 0x0DE1, 0x1908, 0x1401
+GL_TEXTURE_2D, GL_RGBA, GL_UNSIGNED_BYTE, GL_FLOAT = 0x0DE1, 0x1908, 0x1401, 0x1406
+GL_TEXTURE_MAX_LEVEL, GL_RGBA32F, GL_SRGB8_ALPHA8 = 0x813D, 0x8814, 0x8C43
 # llvmpipe's sRGB encoding is an approximation: its sRGB levels differ from the nearest codes by
 # at most 2 on Fox's texture and 3 on noise (measured), 0.64 on average at worst.
 SRGB_CODES = 3
@@ -63,3 +65,35 @@ def test_uploaded_levels_are_the_cpu_chain_and_the_drivers(gl_ctx, srgb, shape):
     finally:
         texture.release()
         driver.release()
+
+
+@pytest.mark.parametrize("internal_format", [GL_SRGB8_ALPHA8, GL_RGBA32F], ids=["srgb8", "rgba32f"])
+def test_levels_are_written_as_given_with_or_without_the_function_loader(gl_ctx, internal_format):
+    # The equirect environment's chain stops above 1 x 1 (ibl.py): the chain must end where the
+    # levels do, or GL would sample an incomplete texture as black.
+    dtype, gl_type = (np.uint8, GL_UNSIGNED_BYTE) if internal_format == GL_SRGB8_ALPHA8 else (np.float32, GL_FLOAT)
+    rng = np.random.default_rng(2)
+    base = (rng.random((8, 16, 4)) * 255).astype(dtype)
+    levels = [(rng.random((4 >> k, 8 >> k, 4)) * 255).astype(dtype) for k in range(2)]
+    load = gl_ctx.mglo._context.load_opengl_function
+    get_image = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_int, ctypes.c_uint, ctypes.c_uint, ctypes.c_void_p)(
+        load("glGetTexImage")
+    )
+    get_parameter = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))(
+        load("glGetTexParameteriv")
+    )
+    for context in (gl_ctx, SimpleNamespace(mglo=None)):  # the loader, then a moderngl without it
+        data_type = "f1" if dtype == np.uint8 else "f4"
+        texture = gl_ctx.texture((16, 8), 4, base.tobytes(), dtype=data_type, internal_format=internal_format)
+        try:
+            write_levels(context, texture, levels, internal_format)
+            texture.use(location=gl_ctx.default_texture_unit)
+            top = ctypes.c_int()
+            get_parameter(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, ctypes.byref(top))
+            assert top.value == len(levels)
+            for level, expected in enumerate(levels, 1):
+                read = np.empty_like(expected)
+                get_image(GL_TEXTURE_2D, level, GL_RGBA, gl_type, read.ctypes.data)
+                np.testing.assert_array_equal(read, expected)
+        finally:
+            texture.release()

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Sequence
 
 import moderngl
 import numpy as np
 
-from skinrender.renderer.mipmaps import level_sizes, mip_chain
+from skinrender.renderer.mipmaps import mip_chain
 from skinrender.renderer.packing import ATTRIBUTE_FORMATS, joint_influences, morph_to_texture_data, pack_vertex_data
 from skinrender.renderer.scene import REPEAT, MeshData, TextureData
 
@@ -81,14 +82,15 @@ def image_texture(ctx: moderngl.Context, data: TextureData, anisotropy: float = 
     magnify = moderngl.NEAREST if data.mag_filter == moderngl.NEAREST else moderngl.LINEAR
     minify = moderngl.LINEAR_MIPMAP_LINEAR if data.min_filter is None else data.min_filter  # GL enums as in glTF
     if minify not in (moderngl.NEAREST, moderngl.LINEAR):
-        write_mip_chain(ctx, texture, pixels, data.srgb, internal_format)
+        write_levels(ctx, texture, mip_chain(pixels, data.srgb), internal_format)
         if magnify == moderngl.LINEAR:
             texture.anisotropy = anisotropy
     texture.filter = (minify, magnify)
     return texture
 
 
-GL_TEXTURE_2D, GL_RGBA, GL_UNSIGNED_BYTE = 0x0DE1, 0x1908, 0x1401
+GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, GL_RGBA = 0x0DE1, 0x813D, 0x1908
+GL_TYPES = {np.dtype(np.uint8): 0x1401, np.dtype(np.float32): 0x1406}  # GL_UNSIGNED_BYTE, GL_FLOAT
 _TEX_IMAGE_2D = ctypes.CFUNCTYPE(
     None,
     ctypes.c_uint,
@@ -101,27 +103,39 @@ _TEX_IMAGE_2D = ctypes.CFUNCTYPE(
     ctypes.c_uint,
     ctypes.c_void_p,
 )
+_TEX_PARAMETER_I = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_int)
 
 
-def write_mip_chain(
-    ctx: moderngl.Context, texture: moderngl.Texture, pixels: np.ndarray, srgb: bool, internal_format: int
+def write_levels(
+    ctx: moderngl.Context, texture: moderngl.Texture, levels: Sequence[np.ndarray], internal_format: int
 ) -> None:
-    """Give ``texture`` (level 0: ``pixels``) the levels :func:`~skinrender.renderer.mipmaps.mip_chain`
-    makes. moderngl writes only levels that exist, so each is allocated and written with
-    glTexImage2D, on the unit moderngl binds its own uploads to; where the context's function
-    loader is not at hand (another moderngl), the driver generates them."""
+    """Give ``texture`` the mip levels below its first: ``levels``, level 1 first, each (h, w, 4)
+    uint8 or float32 (GL_RGBA data of ``internal_format``); the chain ends with them
+    (GL_TEXTURE_MAX_LEVEL), down to 1 x 1 or not.
+
+    moderngl writes only levels that exist, and allocating them with ``build_mipmaps`` makes
+    llvmpipe generate its mipmap code (0.05 - 0.1 s in every process) for levels that are then
+    overwritten: each is allocated and written with glTexImage2D instead, on the unit moderngl binds
+    its own uploads to. Where the context's function loader is not at hand (another moderngl),
+    ``build_mipmaps`` allocates them and moderngl writes them: the same levels either way.
+    """
     load = getattr(getattr(ctx.mglo, "_context", None), "load_opengl_function", None)
-    address = load("glTexImage2D") if load is not None else 0
-    if not address:
-        texture.build_mipmaps()
+    image_address = load("glTexImage2D") if load is not None else 0
+    parameter_address = load("glTexParameteri") if load is not None else 0
+    if not (image_address and parameter_address):
+        texture.build_mipmaps(0, len(levels))
+        for level, image in enumerate(levels, 1):
+            texture.write(np.ascontiguousarray(image).tobytes(), level=level)
         return
-    tex_image_2d = _TEX_IMAGE_2D(address)
+    tex_image_2d, tex_parameter_i = _TEX_IMAGE_2D(image_address), _TEX_PARAMETER_I(parameter_address)
     texture.use(location=ctx.default_texture_unit)
-    for level, (image, (width, height)) in enumerate(zip(mip_chain(pixels, srgb), level_sizes(*texture.size)), 1):
+    for level, image in enumerate(levels, 1):
         data = np.ascontiguousarray(image)
+        height, width = data.shape[:2]
         tex_image_2d(
-            GL_TEXTURE_2D, level, internal_format, width, height, 0, GL_RGBA, GL_UNSIGNED_BYTE, data.ctypes.data
+            GL_TEXTURE_2D, level, internal_format, width, height, 0, GL_RGBA, GL_TYPES[data.dtype], data.ctypes.data
         )
+    tex_parameter_i(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, len(levels))
 
 
 class GpuMesh:

@@ -19,6 +19,7 @@ import numpy as np
 from skinrender.renderer import units
 from skinrender.renderer.environment import cube_directions
 from skinrender.renderer.film import FilmLook
+from skinrender.renderer.gpu_mesh import write_levels
 from skinrender.renderer.lighting import Lighting
 from skinrender.renderer.prefilter import (
     brdf_lut,
@@ -43,17 +44,17 @@ def environment_from_view(view: np.ndarray, rotation_degrees: float) -> np.ndarr
     return (turn.T @ rotation.T).astype(np.float32)
 
 
-GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
+GL_TEXTURE_CUBE_MAP_SEAMLESS, GL_RGBA32F = 0x884F, 0x8814
 # A draw of one constant roughness reads a cube level made for it; roughness is rounded to the 8
 # bits a texture would give it, so a renderer keeps at most this many (1.5 MB each at most).
 ROUGHNESS_STEPS = 255
 
 
-def _rgba32f(image: np.ndarray) -> bytes:
+def _rgba32f(image: np.ndarray) -> np.ndarray:
     # 32-bit floats, not 16: llvmpipe filters them faster (no half-float unpacking), at 1.4 MB more.
     rgba = np.ones((*image.shape[:-1], 4), dtype=np.float32)
     rgba[..., :3] = image
-    return rgba.tobytes()
+    return rgba
 
 
 class EnvironmentLight:
@@ -67,7 +68,7 @@ class EnvironmentLight:
         levels = self._levels = prefiltered.specular
         self.max_lod = float(len(levels) - 1)
         irradiance = prefiltered.irradiance
-        self.irradiance = ctx.texture_cube(irradiance.shape[2:0:-1], 4, _rgba32f(irradiance), dtype="f4")
+        self.irradiance = ctx.texture_cube(irradiance.shape[2:0:-1], 4, _rgba32f(irradiance).tobytes(), dtype="f4")
         self._cubes: dict[int, moderngl.TextureCube] = {}
         self._chain: moderngl.Texture | None = None  # made on first use: most characters only need cubes
         lut = self._lut = brdf_lut()
@@ -78,17 +79,14 @@ class EnvironmentLight:
 
     @property
     def texture(self) -> moderngl.Texture:
-        """The equirect mip chain, made on first use: its mipmap allocation costs llvmpipe about
-        0.1 s in a fresh process, which a model of constant roughness never needs to pay."""
+        """The equirect mip chain, made on first use (most characters never read it); its levels
+        are the prefiltered ones, written as they are allocated (:func:`write_levels`)."""
         if self._chain is None:
             levels = self._levels
             height, width = levels[0].shape[:2]
-            texture = self._ctx.texture((width, height), 4, _rgba32f(levels[0]), dtype="f4")
+            texture = self._ctx.texture((width, height), 4, _rgba32f(levels[0]).tobytes(), dtype="f4")
             try:
-                # Allocates and sets GL_TEXTURE_MAX_LEVEL; the levels are then replaced by the prefiltered ones.
-                texture.build_mipmaps(0, len(levels) - 1)
-                for level, image in enumerate(levels[1:], start=1):
-                    texture.write(_rgba32f(image), level=level)
+                write_levels(self._ctx, texture, [_rgba32f(image) for image in levels[1:]], GL_RGBA32F)
             except Exception:
                 texture.release()
                 raise
@@ -106,7 +104,7 @@ class EnvironmentLight:
             rounded = step / ROUGHNESS_STEPS
             face = self._levels[chain_level(self._levels, rounded)[0]].shape[1] // 4
             radiance = specular_at(self._levels, rounded, cube_directions(face))
-            cube = self._cubes[step] = self._ctx.texture_cube((face, face), 4, _rgba32f(radiance), dtype="f4")
+            cube = self._cubes[step] = self._ctx.texture_cube((face, face), 4, _rgba32f(radiance).tobytes(), dtype="f4")
         return cube
 
     def use(self) -> None:
