@@ -141,8 +141,8 @@ def test_every_pair_of_codes_filters_as_the_reference_does(srgb):
 
 @pytest.mark.parametrize("srgb", [True, False], ids=["srgb", "linear"])
 def test_a_large_textures_chain_needs_little_memory_beyond_its_levels(srgb):
-    # Decoding whole levels took 12 bytes of temporaries per texel and more (48 MB for 1024 x 1024);
-    # bands of rows keep them to a fraction of the texture, whatever its size.
+    # Decoding whole levels took 47 MB of temporaries for 1024 x 1024 (31 MB linear): float32
+    # values and np.take's intp indices. Bands of rows keep them to a fraction of the texture.
     pixels = np.random.default_rng(5).integers(0, 256, (1024, 1024, 4), dtype=np.uint8)
     mip_chain(pixels[:2, :2], srgb)  # the tables, made once per process
     tracemalloc.start()

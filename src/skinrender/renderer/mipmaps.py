@@ -10,8 +10,8 @@ exactly; an sRGB texture is filtered in floating point, its colour in linear lig
 the nearest code: within a few codes of llvmpipe's, whose sRGB encoding is an approximation
 (tests/gl/test_texture_mipmaps.py). A level that halves on both sides (every level of a
 power-of-two texture) is made band by band of rows, from tables, with the general filter's
-roundings: whole levels of float32 would take 12 bytes of temporaries per texel (48 MB for
-1024 x 1024), slow to map in a fresh process.
+roundings: whole levels of float32 and the intp indices of their lookups took 47 MB of
+temporaries for 1024 x 1024, slow to map in a fresh process.
 """
 
 from __future__ import annotations
