@@ -3,12 +3,21 @@
 pygltflib and json accept anything; this module is what turns ``"count": "12"`` or a missing
 ``componentType`` into an issue such as ``accessors[3].componentType: required field is missing``.
 Unknown fields, ``extras`` and the ``extensions`` skinrender does not implement are ignored, as the spec asks.
+
+Two passes share one schema: ``conforms`` takes all the values at one place of the schema at once
+(every accessor's ``count``, every node's ``translation``) and answers only "all sound?" with set,
+min and max over them, so a valid file costs a few C loops per field instead of a Python call and
+a JSON path per value; only when it says no does ``check`` walk the file value by value for the
+messages. ``conforms`` may say no to a sound value (then ``check`` finds nothing), never yes to an
+unsound one.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from itertools import chain
+from operator import itemgetter
 from typing import Protocol
 
 __all__ = ["Issues", "check_schema"]
@@ -21,10 +30,19 @@ def _show(value: object) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def _only(values: list, *kinds: type) -> bool:
+    """Whether every value is exactly of one of ``kinds`` (no subclass: ``True`` is no ``int`` here)."""
+    return set(map(type, values)) <= set(kinds)
+
+
 class Spec(Protocol):
     """What every field type below provides."""
 
-    def check(self, value: object, path: str, root: dict, issues: Issues) -> None: ...
+    def check(self, value: object, path: str, root: dict, issues: Issues) -> None:
+        """Append the (json_path, message) issues of ``value``, found at ``path``, to ``issues``."""
+
+    def conforms(self, values: list, root: dict) -> bool:
+        """Whether ``check`` finds no issue in any of ``values`` (False may still mean none)."""
 
 
 @dataclass(frozen=True)
@@ -42,6 +60,17 @@ class Int:
             bounds = f">= {self.lo}" if self.hi is None else f"in [{self.lo}, {self.hi}]"
             issues.append((path, f"{value} must be {bounds}"))
 
+    def conforms(self, values: list, root: dict) -> bool:
+        if not values:
+            return True
+        if not _only(values, int):
+            return False
+        return (
+            (self.enum is None or set(values) <= set(self.enum))
+            and (self.lo is None or min(values) >= self.lo)
+            and (self.hi is None or max(values) <= self.hi)
+        )
+
 
 @dataclass(frozen=True)
 class Num:
@@ -57,6 +86,20 @@ class Num:
             extra = "".join(f" or exactly {a:g}" for a in self.also)
             issues.append((path, f"{value:g} must be >= {self.lo:g}{extra}"))
 
+    def conforms(self, values: list, root: dict) -> bool:
+        if not values:
+            return True
+        if not _only(values, float, int):
+            return False
+        try:
+            finite = all(map(math.isfinite, values))
+        except OverflowError:  # an integer beyond any float: ``check`` meets it too
+            return False
+        if not finite:
+            return False
+        lo, also = self.lo, self.also
+        return lo is None or min(values) >= lo or all(value >= lo or value in also for value in values)
+
 
 @dataclass(frozen=True)
 class Str:
@@ -68,12 +111,18 @@ class Str:
         elif self.enum is not None and value not in self.enum:
             issues.append((path, f"{_show(value)} is not one of {', '.join(self.enum)}"))
 
+    def conforms(self, values: list, root: dict) -> bool:
+        return _only(values, str) and (self.enum is None or set(values) <= set(self.enum))
+
 
 @dataclass(frozen=True)
 class Bool:
     def check(self, value, path: str, root: dict, issues: Issues) -> None:
         if not isinstance(value, bool):
             issues.append((path, f"expected true or false, got {_show(value)}"))
+
+    def conforms(self, values: list, root: dict) -> bool:
+        return _only(values, bool)
 
 
 @dataclass(frozen=True)
@@ -86,10 +135,17 @@ class Ref:
         if not isinstance(value, int) or isinstance(value, bool):
             issues.append((path, f"expected an index into {self.collection}, got {_show(value)}"))
             return
-        items = root.get(self.collection)
-        count = len(items) if isinstance(items, list) else 0
+        count = self.count(root)
         if not 0 <= value < count:
             issues.append((path, f"index {value} out of range (the file has {count} {self.collection})"))
+
+    def conforms(self, values: list, root: dict) -> bool:
+        return not values or (_only(values, int) and min(values) >= 0 and max(values) < self.count(root))
+
+    def count(self, root: dict) -> int:
+        """How many items the indices may point into (0 when the collection is missing or not an array)."""
+        items = root.get(self.collection)
+        return len(items) if isinstance(items, list) else 0
 
 
 @dataclass(frozen=True)
@@ -109,6 +165,16 @@ class Arr:
             for i, item in enumerate(value):
                 self.item.check(item, f"{path}[{i}]", root, issues)
 
+    def conforms(self, values: list, root: dict) -> bool:
+        if not values:
+            return True
+        if not _only(values, list):
+            return False
+        lengths = set(map(len, values))
+        if (self.length is not None and lengths != {self.length}) or min(lengths) < self.min_len:
+            return False
+        return self.item.conforms(list(chain.from_iterable(values)), root)
+
 
 @dataclass(frozen=True)
 class Map:
@@ -123,11 +189,20 @@ class Map:
         for key, item in value.items():
             self.value.check(item, f"{path}.{key}", root, issues)
 
+    def conforms(self, values: list, root: dict) -> bool:
+        return _only(values, dict) and self.value.conforms(list(chain.from_iterable(map(dict.values, values))), root)
+
 
 @dataclass(frozen=True)
 class Obj:
+    """A JSON object with the given ``fields``; each ``required`` name is one of them."""
+
     fields: dict[str, Spec] = field(default_factory=dict)
     required: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not set(self.required) <= self.fields.keys():  # conforms finds them missing as it reads fields
+            raise ValueError(f"required fields {self.required} must have a type in fields")
 
     def check(self, value, path: str, root: dict, issues: Issues) -> None:
         if not isinstance(value, dict):
@@ -140,6 +215,20 @@ class Obj:
         for name, spec in self.fields.items():
             if name in value:
                 spec.check(value[name], f"{prefix}{name}", root, issues)
+
+    def conforms(self, values: list, root: dict) -> bool:
+        if not _only(values, dict):
+            return False
+        for name, spec in self.fields.items():
+            try:  # one C loop when every value has the field, which is the common case
+                given = list(map(itemgetter(name), values))
+            except KeyError:
+                if name in self.required:
+                    return False
+                given = [value[name] for value in values if name in value]
+            if not spec.conforms(given, root):
+                return False
+        return True
 
 
 COMPONENT_TYPES = (5120, 5121, 5122, 5123, 5125, 5126)
@@ -351,5 +440,6 @@ GLTF = Obj(
 def check_schema(root: dict) -> Issues:
     """Return the (json_path, message) issues of the glTF object ``root``; empty when it conforms."""
     issues: Issues = []
-    GLTF.check(root, "", root, issues)
+    if not GLTF.conforms([root], root):
+        GLTF.check(root, "", root, issues)
     return issues
