@@ -236,31 +236,44 @@ def _skin_issues(root: dict) -> Issues:
 def _animation_issues(root: dict) -> Issues:
     issues: Issues = []
     nodes = root.get("nodes", [])
+    accessors = root.get("accessors", [])
     for a, anim in enumerate(root.get("animations", [])):
-        label = f"animation {anim['name']!r}" if "name" in anim else f"animation {a}"
         samplers = anim["samplers"]
         for c, channel in enumerate(anim["channels"]):
-            where = f"animations[{a}].channels[{c}]"
+            # JSON paths are only formatted for an issue: most channels have none, and files have thousands
             s = channel["sampler"]
             if s >= len(samplers):
-                issues.append((f"{where}.sampler", f"index {s} out of range ({label} has {len(samplers)} samplers)"))
+                label = f"animation {anim['name']!r}" if "name" in anim else f"animation {a}"
+                issues.append(
+                    (
+                        f"animations[{a}].channels[{c}].sampler",
+                        f"index {s} out of range ({label} has {len(samplers)} samplers)",
+                    )
+                )
                 continue
-            node, path = channel["target"]["node"], channel["target"]["path"]
+            target = channel["target"]
+            node, path = target["node"], target["path"]
             sampler = samplers[s]
             components = 1
             if path == "weights":
                 components = morph_target_count(root, nodes[node]["mesh"]) if "mesh" in nodes[node] else 0
                 if components == 0:
-                    issues.append((f"{where}.target", f"animates weights of node {node}, which has no morph targets"))
+                    issues.append(
+                        (
+                            f"animations[{a}].channels[{c}].target",
+                            f"animates weights of node {node}, which has no morph targets",
+                        )
+                    )
                     continue
-            inp, out = _accessor(root, sampler["input"]), _accessor(root, sampler["output"])
-            sampler_where = f"animations[{a}].samplers[{s}]"
+            inp, out = accessors[sampler["input"]], accessors[sampler["output"]]
             if inp["type"] != "SCALAR" or inp["componentType"] != FLOAT:
-                issues.append((f"{sampler_where}.input", f"accessors[{sampler['input']}] must be SCALAR float"))
+                issues.append(
+                    (f"animations[{a}].samplers[{s}].input", f"accessors[{sampler['input']}] must be SCALAR float")
+                )
             if out["type"] != OUTPUT_TYPES[path]:
                 issues.append(
                     (
-                        f"{sampler_where}.output",
+                        f"animations[{a}].samplers[{s}].output",
                         f"accessors[{sampler['output']}] is {out['type']}, {path} needs {OUTPUT_TYPES[path]}",
                     )
                 )
@@ -274,7 +287,7 @@ def _animation_issues(root: dict) -> Issues:
                 )
                 issues.append(
                     (
-                        f"{sampler_where}.output",
+                        f"animations[{a}].samplers[{s}].output",
                         f"accessors[{sampler['output']}] has {out['count']} values, expected {expected} ({detail})",
                     )
                 )
@@ -322,10 +335,12 @@ def check_limits(root: dict, path: str, limits: Limits) -> None:
             check_limit(limits, "max_vertices", count, path, f"meshes[{m}].primitives[{p}]", "vertices")
     for s, skin in enumerate(root.get("skins", [])):
         check_limit(limits, "max_joints", len(skin["joints"]), path, f"skins[{s}].joints", "joints")
+    accessors = root.get("accessors", [])
     for a, anim in enumerate(root.get("animations", [])):
         for s, sampler in enumerate(anim["samplers"]):
-            count = _accessor(root, sampler["input"])["count"]
-            check_limit(limits, "max_keyframes", count, path, f"animations[{a}].samplers[{s}].input", "keyframes")
+            count = accessors[sampler["input"]]["count"]
+            if count > limits.max_keyframes:  # check_limit's own test: files have thousands of samplers
+                check_limit(limits, "max_keyframes", count, path, f"animations[{a}].samplers[{s}].input", "keyframes")
     _check_budgets(root, path, limits)
 
 
