@@ -495,3 +495,16 @@ def test_random_damage_gets_the_issues_of_the_detailed_pass(data, name):
     assert _outcome(lambda: check_schema(doc)) == expected
     if _outcome(lambda: schema.GLTF.conforms([doc], doc)) == ("issues", True):
         assert expected == ("issues", [])
+
+
+def test_a_required_field_without_a_type_is_required_by_both_passes():
+    spec = schema.Obj({"a": schema.Int()}, ("a", "b"))
+    for value, expected in [
+        ({"a": 1, "b": None}, []),
+        ({"a": 1}, [("x.b", "required field is missing")]),
+        ({"b": 1}, [("x.a", "required field is missing")]),
+    ]:
+        issues: list = []
+        spec.check(value, "x", {}, issues)
+        assert issues == expected
+        assert spec.conforms([value], {}) is (expected == [])

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from itertools import chain
+from itertools import chain, repeat
 from operator import itemgetter
 from typing import Protocol
 
@@ -195,14 +195,8 @@ class Map:
 
 @dataclass(frozen=True)
 class Obj:
-    """A JSON object with the given ``fields``; each ``required`` name is one of them."""
-
     fields: dict[str, Spec] = field(default_factory=dict)
     required: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        if not set(self.required) <= self.fields.keys():  # conforms finds them missing as it reads fields
-            raise ValueError(f"required fields {self.required} must have a type in fields")
 
     def check(self, value, path: str, root: dict, issues: Issues) -> None:
         if not isinstance(value, dict):
@@ -219,6 +213,9 @@ class Obj:
     def conforms(self, values: list, root: dict) -> bool:
         if not _only(values, dict):
             return False
+        for name in self.required:  # those of fields are found missing below, as their values are read
+            if name not in self.fields and not all(map(dict.__contains__, values, repeat(name))):
+                return False
         for name, spec in self.fields.items():
             try:  # one C loop when every value has the field, which is the common case
                 given = list(map(itemgetter(name), values))
