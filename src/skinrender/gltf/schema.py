@@ -35,6 +35,16 @@ def _only(values: list, *kinds: type) -> bool:
     return set(map(type, values)) <= set(kinds)
 
 
+def _given(objects: list[dict], name: str) -> list:
+    """The values of field ``name`` in the objects that have it: one C loop when all of them do."""
+    if objects and name in objects[0]:
+        try:
+            return list(map(itemgetter(name), objects))
+        except KeyError:
+            pass
+    return [obj[name] for obj in objects if name in obj]
+
+
 class Spec(Protocol):
     """What every field type below provides."""
 
@@ -217,13 +227,10 @@ class Obj:
             if name not in self.fields and not all(map(dict.__contains__, values, repeat(name))):
                 return False
         for name, spec in self.fields.items():
-            try:  # one C loop when every value has the field, which is the common case
-                given = list(map(itemgetter(name), values))
-            except KeyError:
-                if name in self.required:
-                    return False
-                given = [value[name] for value in values if name in value]
-            if not spec.conforms(given, root):
+            given = _given(values, name)
+            if len(given) < len(values) and name in self.required:
+                return False
+            if given and not spec.conforms(given, root):
                 return False
         return True
 
