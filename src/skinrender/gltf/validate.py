@@ -236,44 +236,31 @@ def _skin_issues(root: dict) -> Issues:
 def _animation_issues(root: dict) -> Issues:
     issues: Issues = []
     nodes = root.get("nodes", [])
-    accessors = root.get("accessors", [])
     for a, anim in enumerate(root.get("animations", [])):
+        label = f"animation {anim['name']!r}" if "name" in anim else f"animation {a}"
         samplers = anim["samplers"]
         for c, channel in enumerate(anim["channels"]):
-            # JSON paths are only formatted for an issue: most channels have none, and files have thousands
+            where = f"animations[{a}].channels[{c}]"
             s = channel["sampler"]
             if s >= len(samplers):
-                label = f"animation {anim['name']!r}" if "name" in anim else f"animation {a}"
-                issues.append(
-                    (
-                        f"animations[{a}].channels[{c}].sampler",
-                        f"index {s} out of range ({label} has {len(samplers)} samplers)",
-                    )
-                )
+                issues.append((f"{where}.sampler", f"index {s} out of range ({label} has {len(samplers)} samplers)"))
                 continue
-            target = channel["target"]
-            node, path = target["node"], target["path"]
+            node, path = channel["target"]["node"], channel["target"]["path"]
             sampler = samplers[s]
             components = 1
             if path == "weights":
                 components = morph_target_count(root, nodes[node]["mesh"]) if "mesh" in nodes[node] else 0
                 if components == 0:
-                    issues.append(
-                        (
-                            f"animations[{a}].channels[{c}].target",
-                            f"animates weights of node {node}, which has no morph targets",
-                        )
-                    )
+                    issues.append((f"{where}.target", f"animates weights of node {node}, which has no morph targets"))
                     continue
-            inp, out = accessors[sampler["input"]], accessors[sampler["output"]]
+            inp, out = _accessor(root, sampler["input"]), _accessor(root, sampler["output"])
+            sampler_where = f"animations[{a}].samplers[{s}]"
             if inp["type"] != "SCALAR" or inp["componentType"] != FLOAT:
-                issues.append(
-                    (f"animations[{a}].samplers[{s}].input", f"accessors[{sampler['input']}] must be SCALAR float")
-                )
+                issues.append((f"{sampler_where}.input", f"accessors[{sampler['input']}] must be SCALAR float"))
             if out["type"] != OUTPUT_TYPES[path]:
                 issues.append(
                     (
-                        f"animations[{a}].samplers[{s}].output",
+                        f"{sampler_where}.output",
                         f"accessors[{sampler['output']}] is {out['type']}, {path} needs {OUTPUT_TYPES[path]}",
                     )
                 )
@@ -287,7 +274,7 @@ def _animation_issues(root: dict) -> Issues:
                 )
                 issues.append(
                     (
-                        f"animations[{a}].samplers[{s}].output",
+                        f"{sampler_where}.output",
                         f"accessors[{sampler['output']}] has {out['count']} values, expected {expected} ({detail})",
                     )
                 )
