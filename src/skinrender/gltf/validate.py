@@ -332,10 +332,12 @@ def check_limits(root: dict, path: str, limits: Limits) -> None:
             check_limit(limits, "max_vertices", count, path, f"meshes[{m}].primitives[{p}]", "vertices")
     for s, skin in enumerate(root.get("skins", [])):
         check_limit(limits, "max_joints", len(skin["joints"]), path, f"skins[{s}].joints", "joints")
+    accessors = root.get("accessors", [])
     for a, anim in enumerate(root.get("animations", [])):
         for s, sampler in enumerate(anim["samplers"]):
-            count = _accessor(root, sampler["input"])["count"]
-            check_limit(limits, "max_keyframes", count, path, f"animations[{a}].samplers[{s}].input", "keyframes")
+            count = accessors[sampler["input"]]["count"]
+            if count > limits.max_keyframes:  # check_limit's own test: files have thousands of samplers
+                check_limit(limits, "max_keyframes", count, path, f"animations[{a}].samplers[{s}].input", "keyframes")
     _check_budgets(root, path, limits)
 
 
