@@ -70,11 +70,11 @@ def test_a_thousand_workers_are_lowered_with_a_warning_and_the_batch_succeeds(gl
     from skinrender.batch.run import JOB_SECONDS, PIXEL_SECONDS, WORKER_START_SECONDS
 
     machine = len(os.sched_getaffinity(0))
-    work = 2 * (JOB_SECONDS + 2 * 64 * 64 * PIXEL_SECONDS)  # two tiny jobs: less than a worker's start-up
+    work = 2 * (JOB_SECONDS + 2 * 64 * 64 * PIXEL_SECONDS)  # two tiny jobs: less than two forked start-ups
     assert code == 0, err
     warning = (
         f"warning: --workers 1000 lowered to 1 ({machine} core{'s' * (machine != 1)}, 2 job groups, "
-        f"about {work:.1f} s of work for {WORKER_START_SECONDS:g} s of start-up per worker)"
+        f"about {work:.1f} s of work for {WORKER_START_SECONDS['fork']:g} s of start-up per worker)"
     )
     assert err.splitlines()[0] == warning
     assert "batch: 2 of 2 jobs ok, 4 frames" in err

@@ -18,7 +18,7 @@ import pytest
 
 from fixtures.builders import morph_target, save, two_bone_strip
 from fixtures.executors import Scripted
-from skinrender.batch.run import BatchProgress, JobOutcome, _execute, cores, local_workers
+from skinrender.batch.run import WORKER_START_SECONDS, BatchProgress, JobOutcome, _execute, cores, local_workers
 from skinrender.batch.work import (
     TIMEOUT_BASE_SECONDS,
     TIMEOUT_SECONDS_PER_FRAME,
@@ -165,12 +165,13 @@ def test_workers_are_capped_at_the_cores_and_the_groups_of_work(tmp_path):
     machine = len(os.sched_getaffinity(0))
     assert cores() == machine
     expected = min(machine, 2)  # two models: two groups
-    assert local_workers(1000, tasks) == (
+    start = WORKER_START_SECONDS["spawn"]
+    assert local_workers(1000, tasks, start) == (
         expected,
         f"--workers 1000 lowered to {expected} ({machine} core{'s' * (machine != 1)}, 2 job groups)",
     )
-    assert local_workers(None, tasks) == (expected, None)  # the default says nothing
-    assert local_workers(1, tasks) == (1, None)
+    assert local_workers(None, tasks, start) == (expected, None)  # the default says nothing
+    assert local_workers(1, tasks, start) == (1, None)
 
 
 def test_a_batch_smaller_than_a_workers_start_up_gets_one_worker(tmp_path, monkeypatch):
@@ -183,20 +184,22 @@ def test_a_batch_smaller_than_a_workers_start_up_gets_one_worker(tmp_path, monke
         save(two_bone_strip(), tmp_path, name)
     (tmp_path / "batch.toml").write_text(TINY + '[[job]]\nmodel = "*.glb"\nout = "{model}/"\n')
     tasks, _, _ = plan_work(load_manifest(str(tmp_path / "batch.toml")), chunk=None, existing=None)
-    # 3 jobs of 2 frames of 64x64: about 0.3 s of work, less than one worker's start-up
+    # 3 jobs of 2 frames of 64x64: about 0.3 s of work, less than one spawned worker's start-up
     work = len(tasks) * run.JOB_SECONDS + 3 * 2 * 64 * 64 * run.PIXEL_SECONDS
+    spawned, forked = run.WORKER_START_SECONDS["spawn"], run.WORKER_START_SECONDS["fork"]
     assert run.work_seconds(tasks) == pytest.approx(work)
-    assert work < run.WORKER_START_SECONDS
-    assert local_workers(None, tasks) == (1, None)
-    count, warning = local_workers(3, tasks)
+    assert forked * 2 <= work < spawned
+    assert local_workers(None, tasks, spawned) == (1, None)
+    count, warning = local_workers(3, tasks, spawned)
     assert count == 1
     assert warning == (
         f"--workers 3 lowered to 1 (4 cores, 3 job groups, about {work:.1f} s of work for "
-        f"{run.WORKER_START_SECONDS:g} s of start-up per worker)"
+        f"{spawned:g} s of start-up per worker)"
     )
-    # Twice a start-up's work is worth a second worker, no more.
-    monkeypatch.setattr(run, "PIXEL_SECONDS", (2.5 * run.WORKER_START_SECONDS - 0.3) / (3 * 2 * 64 * 64))
-    assert local_workers(None, tasks) == (2, None)
+    # Twice a start-up's work is worth a second worker, no more: so is this work forked workers.
+    assert local_workers(None, tasks, forked) == (2, None)
+    monkeypatch.setattr(run, "PIXEL_SECONDS", (2.5 * spawned - 0.3) / (3 * 2 * 64 * 64))
+    assert local_workers(None, tasks, spawned) == (2, None)
 
 
 # --- the Dask connection ------------------------------------------------------------------------

@@ -42,8 +42,15 @@ POLL_SECONDS = 0.5  # how often a silent parent checks that its workers are aliv
 STOP_SECONDS = 10.0
 STUCK_GRACE_SECONDS = 2.0  # a stuck worker's time to unwind after SIGTERM, then for its encoder's end
 GL_LIBRARIES = ("libEGL", "libGL", "libOSMesa")  # file name prefixes; DRI drivers end in _dri.so
-# What every job imports, whatever it renders: a worker imports them while the batch plans.
-WARM_MODULES = ("skinrender.pipeline", "skinrender.renderer.renderer", "skinrender.output.sequence", "PIL.Image")
+# What every job imports, whatever it renders: a worker imports them while the batch plans
+# (numpy.ma: np.unique imports it on first use).
+WARM_MODULES = (
+    "skinrender.pipeline",
+    "skinrender.renderer.renderer",
+    "skinrender.output.sequence",
+    "skinrender.output.png",
+    "numpy.ma",
+)
 
 
 def start_method() -> str:
@@ -100,12 +107,16 @@ def _worker_main(worker: int, todo, events) -> None:
 
 
 def _warm_up() -> None:
-    """What the first job needs whatever it is: WARM_MODULES and the studio light. The first
-    worker starts before the parent has planned the manifest, so this overlaps with that."""
+    """What the first job needs whatever it is: WARM_MODULES, the image plugins Pillow opens
+    textures with, and the studio light. The first worker starts before the parent has planned
+    the manifest, so this overlaps with that."""
+    from PIL import Image
+
     from skinrender.renderer.studio_light import packaged
 
     for module in WARM_MODULES:
         importlib.import_module(module)
+    Image.preinit()
     packaged()
 
 
@@ -123,8 +134,9 @@ class LocalExecutor:
         self.job_timeout = job_timeout
         # One start method for all its workers, replacements too: a queue made for forked workers
         # cannot be handed to a spawned one. multiprocessing resets its queues' threads in a fork.
+        self.start_method = start_method()
         self._mp: ForkContext | SpawnContext = (
-            multiprocessing.get_context("fork") if start_method() == "fork" else multiprocessing.get_context("spawn")
+            multiprocessing.get_context("fork") if self.start_method == "fork" else multiprocessing.get_context("spawn")
         )
         self._todo = self._mp.Queue()
         self._events = self._mp.Queue()

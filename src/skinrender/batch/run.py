@@ -25,15 +25,14 @@ if TYPE_CHECKING:
     from skinrender.batch.local import LocalExecutor
 
 # What the worker count weighs (local_workers), measured on the 2-core llvmpipe machine of
-# benchmarks/RESULTS.md: what one more worker costs before it repays anything (its process,
-# imports and GL context, and the shader code it compiles again for every model: llvmpipe, which
-# already renders with every core, compiles per process), a job's own set-up, and a frame's cost
-# per pixel (512x512 lit: about 0.05 s). There, with texture mip chains made on the CPU (no
-# mipmap code generated per worker), 2 workers tied with 1 at 2 stills (about 0.3 s of estimated
-# work), lost 5 % at 3 (0.46 s), and won 11 % at 5 (0.76 s), 16 % at 12 (1.8 s) and 22 % on the
-# 10 Khronos models (1.5 s). Rough on purpose: they decide between one worker and more, not a
-# schedule.
-WORKER_START_SECONDS = 0.35
+# benchmarks/RESULTS.md: what one more worker costs before it repays anything, by how it starts
+# (batch.local.start_method: forked, its imports, GL context and the shader code llvmpipe compiles
+# again in every process; spawned, a fresh interpreter as well), a job's own set-up, and a frame's
+# cost per pixel (512x512 lit: about 0.05 s). There, a second spawned worker tied with one at 2
+# stills (about 0.3 s of estimated work) and lost 5 % at 3; forked, it won 3 - 14 % at 2 stills,
+# 0 - 8 % at 3 and 6 - 12 % at 4. Rough on purpose: they decide between one worker and more, not
+# a schedule.
+WORKER_START_SECONDS = {"fork": 0.15, "spawn": 0.35}
 JOB_SECONDS = 0.1
 PIXEL_SECONDS = 2e-7
 
@@ -215,7 +214,11 @@ def run_batch(
     try:
         jobs = load_manifest(manifest, allow_outside_outputs=allow_outside_outputs)
         tasks, joins, known = plan_work(jobs, chunk, existing)
-        count, lowered = local_workers(workers, tasks) if tasks and scheduler is None else (0, None)
+        count, lowered = (
+            local_workers(workers, tasks, WORKER_START_SECONDS[local.start_method])
+            if tasks and local is not None
+            else (0, None)
+        )
         if lowered is not None and warn is not None:
             warn(lowered)  # before the progress line is drawn
     except BaseException:
@@ -275,27 +278,27 @@ def cores() -> int:
     return os.cpu_count() or 1
 
 
-def local_workers(workers: int | None, tasks: list[RenderTask]) -> tuple[int, str | None]:
+def local_workers(workers: int | None, tasks: list[RenderTask], start_seconds: float) -> tuple[int, str | None]:
     """How many local workers to start for ``tasks``, and the warning when ``workers`` is lowered.
 
     Each worker holds a GL context and a model, so more workers than cores only compete for them,
     and more than there are groups of work (:func:`~skinrender.batch.work.group_by_model`) idle.
-    Each also pays its start-up before its first frame (WORKER_START_SECONDS), which only work it
-    takes off the others can repay: so no more workers than :func:`work_seconds` holds start-ups,
-    and one when the whole batch is smaller than one start-up.
+    Each also pays its start-up before its first frame (``start_seconds``: WORKER_START_SECONDS
+    of how it starts), which only work it takes off the others can repay: so no more workers than
+    :func:`work_seconds` holds start-ups, and one when the whole batch is smaller than one start-up.
     """
     machine = cores()
     wanted = workers or machine
     groups = len(group_by_model(tasks, min(wanted, machine)))
     work = work_seconds(tasks)
-    worth = max(1, int(work / WORKER_START_SECONDS))
+    worth = max(1, int(work / start_seconds))
     count = max(1, min(wanted, machine, groups, worth))
     if workers is None or count == workers:
         return count, None
     cores_text = f"{machine} core" + "s" * (machine != 1)
     groups_text = f"{groups} job group" + "s" * (groups != 1)
     work_text = (
-        f", about {work:.1f} s of work for {WORKER_START_SECONDS:g} s of start-up per worker"
+        f", about {work:.1f} s of work for {start_seconds:g} s of start-up per worker"
         if worth < min(wanted, machine, groups)
         else ""
     )
