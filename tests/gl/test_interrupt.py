@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -52,7 +53,8 @@ def stop(process: subprocess.Popen, signum: int) -> tuple[int, float, str]:
         _, err = process.communicate(timeout=10)
     except subprocess.TimeoutExpired:
         process.kill()
-        process.communicate()
+        with contextlib.suppress(subprocess.TimeoutExpired):  # a worker left behind holds its pipes
+            process.communicate(timeout=10)
         pytest.fail(f"still running 10 s after signal {signum}")
     return process.returncode, time.monotonic() - sent, err.decode()
 

@@ -29,7 +29,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from skinrender.batch.processes import descendants, kill
 from skinrender.batch.session import WorkerSession
@@ -41,6 +41,7 @@ if TYPE_CHECKING:
 POLL_SECONDS = 0.5  # how often a silent parent checks that its workers are alive
 STOP_SECONDS = 10.0
 STUCK_GRACE_SECONDS = 2.0  # a stuck worker's time to unwind after SIGTERM, then for its encoder's end
+STOP_SIGNALS = tuple(sig for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if sig is not None)
 GL_LIBRARIES = ("libEGL", "libGL", "libOSMesa")  # file name prefixes; DRI drivers end in _dri.so
 # What every job imports, whatever it renders: a worker imports them while the batch plans
 # (numpy.ma: np.unique imports it on first use).
@@ -78,32 +79,42 @@ def _worker_main(worker: int, todo, events) -> None:
     # The parent stops a busy worker with SIGTERM: unwind (not die) so that its writer removes its
     # temporary file or finishes the video it holds, and the GL context is released. A closed
     # terminal (SIGHUP, whose handler a forked worker would otherwise take from the CLI) alike.
-    for stop in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
-        if stop is not None:
-            signal.signal(stop, _exit_cleanly)
-    _warm_up()
-    with WorkerSession() as session:
-        session.open_device()
-        while (group := todo.get()) is not None:
-            events.put(("take", worker, [item.key for item in group]))
-            for item in group:
-                events.put(("start", worker, item.key))
+    for stop in STOP_SIGNALS:
+        signal.signal(stop, _exit_cleanly)
+    try:
+        _warm_up()
+        with WorkerSession() as session:
+            session.open_device()
+            while (group := todo.get()) is not None:
+                events.put(("take", worker, [item.key for item in group]))
+                for item in group:
+                    events.put(("start", worker, item.key))
 
-                def progress(done: int, total: int, key: int = item.key) -> None:
-                    events.put(("frames", worker, FramesDone(key, done)))
+                    def progress(done: int, total: int, key: int = item.key) -> None:
+                        events.put(("frames", worker, FramesDone(key, done)))
 
-                events.put(("result", worker, session.execute(item, progress)))
+                    events.put(("result", worker, session.execute(item, progress)))
+    except SystemExit as stopped:
+        # Stopped by the parent, its writers and context unwound: leave now, without flushing the
+        # events queue to a parent that no longer reads it, nor joining the queue's thread, whose
+        # lock the signal may have interrupted (at exit, multiprocessing would wait on it forever).
+        events.cancel_join_thread()
+        _leave(stopped.code if isinstance(stopped.code, int) else 1)
     # Told to stop, with its work reported and its context released: leave at once. The
     # interpreter's teardown (every module, the driver's libraries) takes a worker 0.05 - 0.1 s,
     # which the batch waits for before it reports.
     events.close()
     events.join_thread()
+    _leave(0)
+
+
+def _leave(code: int) -> NoReturn:
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
         except (OSError, ValueError):
             pass  # a reader that left: nothing more can be said
-    os._exit(0)
+    os._exit(code)
 
 
 def _warm_up() -> None:
@@ -121,6 +132,10 @@ def _warm_up() -> None:
 
 
 def _exit_cleanly(signum: int, frame: object) -> None:
+    # One stop is enough: a second signal (SIGHUP to the terminal's group, then the parent's SIGTERM)
+    # must not cut the unwinding short and leave a temporary behind.
+    for stop in STOP_SIGNALS:
+        signal.signal(stop, signal.SIG_IGN)
     raise SystemExit(128 + signum)
 
 

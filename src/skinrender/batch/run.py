@@ -248,11 +248,12 @@ def run_batch(
         try:
             with executor:  # on an interruption its workers unwind: their writers remove their temporaries
                 _execute(executor, tasks, joins, retries, outcomes, display)
-            # Every worker has exited: what a killed one left half-written, or locked, is nobody's any more.
+        finally:
+            # Every local worker has exited, interrupted or not: what a killed one left half-written,
+            # or locked, is nobody's any more (a live process's files are left alone).
             for folder in sorted({parse_target(item.render.output.path).folder for item in items}):
                 remove_stale_temporaries(folder)
                 remove_stale_locks(folder)
-        finally:
             discard_chunks(joins)
     elif local is not None:
         local.close(wait=False)  # nothing to render (every job failed to plan, or was kept)
