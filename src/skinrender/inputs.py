@@ -21,12 +21,13 @@ from __future__ import annotations
 import io
 import os
 import stat
+import sys
 from typing import BinaryIO
 
 from skinrender.errors import InputFileError
 from skinrender.limits import Limits, check_limit
 
-__all__ = ["descriptor_path", "open_regular", "read_regular"]
+__all__ = ["descriptor_path", "open_regular", "read_regular", "refusal"]
 
 _FLAGS = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
 _KINDS = (
@@ -111,3 +112,13 @@ def descriptor_path(file: io.IOBase | BinaryIO) -> str:
     system has no ``/proc``."""
     proc = f"/proc/self/fd/{file.fileno()}"
     return proc if os.path.exists(proc) else str(getattr(file, "name", proc))
+
+
+def refusal(exc: ValueError) -> str:
+    """Why a JSON or TOML parser refused a text, for a message: its own words, except for a whole
+    number longer than Python converts (its guard against slow conversions), whose own message
+    advises a call to ``sys``: that is said plainly."""
+    text = str(exc)
+    if "set_int_max_str_digits" in text:
+        return f"a number has more than {sys.get_int_max_str_digits()} digits"
+    return text

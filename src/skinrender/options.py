@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, fields
 from fractions import Fraction
@@ -150,12 +151,24 @@ def number(
     return parse
 
 
+# ASCII digits only ("²" is a digit to str.isdigit, not to int), and never so many that int()
+# refuses them or takes long: no count, index or setting that long is ever meant.
+_DIGITS = re.compile(r"[0-9]{1,30}")
+_SIGNED = re.compile(r"[+-]?[0-9]{1,30}")
+
+
+def whole_number(text: str, signed: bool = False) -> int | None:
+    """``text`` as a whole number when it spells one in at most 30 ASCII digits (with an optional
+    sign when ``signed``), else None."""
+    return int(text) if (_SIGNED if signed else _DIGITS).fullmatch(text) else None
+
+
 def integer(lo: int, hi: int) -> Callable[[Any], int]:
     """A whole number in [lo, hi]."""
 
     def parse(value: Any) -> int:
-        if isinstance(value, str) and value.strip().lstrip("+-").isdigit():
-            value = int(value)
+        if isinstance(value, str):
+            value = whole_number(value.strip(), signed=True)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ValueError("expected a whole number")
         if not lo <= value <= hi:

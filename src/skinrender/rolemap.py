@@ -21,7 +21,7 @@ from collections.abc import Iterable, Mapping
 from skinrender.anim.roles import REQUIRED, ROLES, find_roles, missing_roles
 from skinrender.asset import Nodes, Skin
 from skinrender.errors import TimelineError
-from skinrender.inputs import read_regular
+from skinrender.inputs import read_regular, refusal
 from skinrender.limits import Limits
 
 if sys.version_info >= (3, 11):
@@ -62,8 +62,10 @@ def read_role_map(path: str, limits: Limits) -> dict[str, str]:
         bounded = dataclasses.replace(limits, max_file_bytes=min(limits.max_file_bytes, MAP_FILE_BYTES))
         data = read_regular(path, bounded, shown=path, where="role map size")
         table = tomllib.loads(data.decode("utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise TimelineError(f"{path}: cannot read the role map: {exc}") from exc
+    except ValueError as exc:  # TOMLDecodeError is a ValueError, as is a number too long to read
+        raise TimelineError(f"{path}: cannot read the role map: {refusal(exc)}") from exc
     if set(table) != {"roles"} or not isinstance(table["roles"], dict):
         raise TimelineError(
             f'{path}: a role map holds one [roles] table (role = "joint name"), found {sorted(table) or "nothing"}'

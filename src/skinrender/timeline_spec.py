@@ -53,7 +53,7 @@ from skinrender.asset import Asset, Channel, Clip
 from skinrender.bvh import is_bvh
 from skinrender.bvh.up import motion_direction, rest_direction, up_rotation
 from skinrender.errors import AnimationNotFoundError, InputFileError, TimelineError
-from skinrender.inputs import open_regular
+from skinrender.inputs import open_regular, refusal
 from skinrender.limits import Limits
 from skinrender.loading import load_clip_source
 from skinrender.options import RETARGET_MODES, ROOT_MOTIONS, SOURCE_UPS, retarget
@@ -440,8 +440,8 @@ def _read(path: str) -> dict:
         raise TimelineError(f"{path}: a timeline file may hold at most {MAX_FILE_BYTES} bytes")
     try:
         data = tomllib.loads(text) if suffix == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-        raise TimelineError(f"{path}: not valid {suffix[1:].upper()}: {exc}\n{GRAMMAR}") from exc
+    except ValueError as exc:  # TOMLDecodeError and JSONDecodeError are ValueErrors, as is a number too long
+        raise TimelineError(f"{path}: not valid {suffix[1:].upper()}: {refusal(exc)}\n{GRAMMAR}") from exc
     except RecursionError:
         raise TimelineError(
             f"{path}: nested too deeply (a timeline file is at most {MAX_NESTING} tables or arrays deep)"

@@ -441,7 +441,8 @@ def near_misses(value) -> list:
     if isinstance(value, bool):
         return [not value, int(value), None]
     if isinstance(value, int):
-        return [value + 1, value - 1, -1, 0, float(value), str(value), True, 10**400, 5124, 252, 256]
+        as_float = [float(value)] if abs(value) < 2**1023 else []  # 10**400 itself has no float
+        return [value + 1, value - 1, -1, 0, *as_float, str(value), True, 10**400, 5124, 252, 256]
     if isinstance(value, float):
         return [-value, 0.0, math.nan, math.inf, -math.inf, int(value), str(value), False]
     if isinstance(value, str):

@@ -44,7 +44,7 @@ from skinrender.asset import Asset
 from skinrender.bvh import is_bvh
 from skinrender.colour import parse_colour
 from skinrender.errors import InputError, InputFileError, OptionError
-from skinrender.inputs import read_regular
+from skinrender.inputs import read_regular, refusal
 from skinrender.job import RenderJob
 from skinrender.limits import Limits
 from skinrender.loading import plan_model
@@ -145,7 +145,7 @@ def load_manifest(
             data = tomllib.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:  # TOMLDecodeError and JSONDecodeError are ValueErrors
         kind = "JSON" if path.lower().endswith(".json") else "TOML"
-        raise OptionError(f"{path}: not valid {kind}: {exc}") from exc
+        raise OptionError(f"{path}: not valid {kind}: {refusal(exc)}") from exc
     except RecursionError:
         raise OptionError(
             f"{path}: nested too deeply (a manifest nests tables and arrays at most {MAX_DEPTH} levels)"

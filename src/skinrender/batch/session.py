@@ -17,6 +17,7 @@ from skinrender.batch.chunks import join_video
 from skinrender.batch.work import JoinTask, RenderTask, TaskResult, WorkItem
 from skinrender.errors import InputError, OptionError, OutputError, RenderError, SkinrenderError
 from skinrender.job import RenderJob
+from skinrender.options import whole_number
 
 if TYPE_CHECKING:
     from skinrender.asset import Asset
@@ -39,9 +40,10 @@ def node_device(job: RenderJob) -> int | None:
     value = os.environ.get(DEVICE_VARIABLE)
     if value is None:
         return None
-    if not value.isdigit():
+    index = whole_number(value)
+    if index is None:
         raise OptionError(f"{DEVICE_VARIABLE}={value!r}: expected a device index")
-    return int(value)
+    return index
 
 
 class WorkerSession:

@@ -32,6 +32,7 @@ from skinrender.asset import frozen_array
 from skinrender.errors import BvhLoadError
 from skinrender.inputs import read_regular
 from skinrender.limits import Limits, check_limit
+from skinrender.options import whole_number
 
 __all__ = ["POSITION", "ROTATION", "Motion", "read_bvh"]
 
@@ -266,11 +267,12 @@ def _channels(words: list[str], tree: _Tree, node: int, line: int) -> list[tuple
     path = tree.path
     if tree.channels[node] is not None:
         raise BvhLoadError(path, line, f"a second CHANNELS in {_label(tree, node)}")
-    if len(words) < 2 or not words[1].isdigit():
+    count = whole_number(words[1]) if len(words) >= 2 else None
+    if count is None:
         raise BvhLoadError(
             path, line, f"CHANNELS needs a count, then that many channel names; found {' '.join(words)!r}"
         )
-    count, names = int(words[1]), words[2:]
+    names = words[2:]
     if count != len(names):
         raise BvhLoadError(path, line, f"CHANNELS says {count} but names {len(names)}")
     unknown = [name for name in names if name.lower() not in CHANNELS]
@@ -298,9 +300,9 @@ def _motion_header(lines: _Lines, path: str, limits: Limits, tree: _Tree) -> tup
     """``Frames: F`` and ``Frame Time: T``, after MOTION."""
     read = lines.next()
     words = read[0] if read is not None else []
-    if len(words) != 2 or words[0].lower() != "frames:" or not words[1].isdigit():
+    count = whole_number(words[1]) if len(words) == 2 and words[0].lower() == "frames:" else None
+    if count is None:
         raise BvhLoadError(path, lines.number, f"expected 'Frames: F' after MOTION, found {' '.join(words)!r}")
-    count = int(words[1])
     check_limit(limits, "max_keyframes", count, path, f"line {lines.number}", "frames")
     animated = sum(1 for chans in tree.channels for kind in {k for k, _ in chans or ()})
     check_limit(limits, "max_animation_keys", count * animated, path, f"line {lines.number}", "keys")

@@ -19,7 +19,7 @@ import urllib.parse
 from dataclasses import dataclass
 
 from skinrender.errors import GltfLoadError, InputFileError
-from skinrender.inputs import read_regular
+from skinrender.inputs import read_regular, refusal
 from skinrender.limits import Limits, check_limit
 
 __all__ = ["Document", "read_document", "read_uri"]
@@ -109,6 +109,8 @@ def _parse_json(path: str, text: bytes) -> dict:
         raise GltfLoadError(path, f"the JSON is not UTF-8 (byte {exc.start})") from exc
     except json.JSONDecodeError as exc:
         raise GltfLoadError(path, f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from exc
+    except ValueError as exc:  # the number that is too long to read has no position
+        raise GltfLoadError(path, f"invalid JSON: {refusal(exc)}") from exc
     except RecursionError as exc:
         raise GltfLoadError(path, "invalid JSON: nested too deeply") from exc
     if not isinstance(obj, dict):

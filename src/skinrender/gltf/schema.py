@@ -30,6 +30,13 @@ def _show(value: object) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def _finite(value: float) -> bool:
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        return False
+
+
 def _only(values: list, *kinds: type) -> bool:
     """Whether every value is exactly of one of ``kinds`` (no subclass: ``True`` is no ``int`` here)."""
     return set(map(type, values)) <= set(kinds)
@@ -90,7 +97,7 @@ class Num:
     also: tuple[float, ...] = ()
 
     def check(self, value, path: str, root: dict, issues: Issues) -> None:
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not _finite(value):
             issues.append((path, f"expected a finite number, got {_show(value)}"))
         elif self.lo is not None and value < self.lo and value not in self.also:
             extra = "".join(f" or exactly {a:g}" for a in self.also)
@@ -101,11 +108,7 @@ class Num:
             return True
         if not _only(values, float, int):
             return False
-        try:
-            finite = all(map(math.isfinite, values))
-        except OverflowError:  # an integer beyond any float: ``check`` meets it too
-            return False
-        if not finite:
+        if not all(map(_finite, values)):
             return False
         lo, also = self.lo, self.also
         return lo is None or min(values) >= lo or all(value >= lo or value in also for value in values)

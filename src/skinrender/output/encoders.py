@@ -29,6 +29,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from skinrender.errors import OptionError
+from skinrender.options import whole_number
 
 __all__ = ["CONTAINER_CODECS", "DEFAULT_CODECS", "Encoder", "check_encoding", "encoder", "video_encoders"]
 
@@ -87,7 +88,8 @@ class Encoder:
             return True
         if self.preset_range is not None:
             lo, hi = self.preset_range
-            return value.lstrip("-").isdigit() and lo <= int(value) <= hi
+            number = whole_number(value, signed=True)
+            return number is not None and lo <= number <= hi
         return not self.presets
 
 

@@ -36,6 +36,7 @@ from types import TracebackType
 
 from skinrender.atomic import describe_os_error, temporary_name
 from skinrender.errors import OutputBusyError, OutputError
+from skinrender.options import whole_number
 from skinrender.output.targets import Target
 
 __all__ = ["OutputLock", "output_key", "remove_stale_locks"]
@@ -240,7 +241,8 @@ class OutputLock:
                 continue
             span = name[len(self._stem) : -len(LOCK_SUFFIX)]
             first, dash, last = span.partition("-")
-            other = (int(first), int(last)) if dash and first.isdigit() and last.isdigit() else None
+            low, high = (whole_number(first), whole_number(last)) if dash else (None, None)
+            other = (low, high) if low is not None and high is not None else None
             if not _overlap(self.frames, other):
                 continue
             path = os.path.join(self.folder, name)

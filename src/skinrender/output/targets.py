@@ -33,6 +33,7 @@ from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass
 
 from skinrender.errors import OptionError, OutputExistsError
+from skinrender.options import whole_number
 
 __all__ = ["IMAGE_FORMATS", "VIDEO_FORMATS", "Target", "parse_target", "plan_outputs"]
 
@@ -246,8 +247,9 @@ def _existing_frames(target: Target, frames: Sequence[int], present: set[str]) -
     found = []
     for name in present:
         digits = name[len(head) : len(name) - len(tail)]
-        if name.startswith(head) and name.endswith(tail) and digits.isdigit():
-            index = int(digits) - target.first
+        number = whole_number(digits) if name.startswith(head) and name.endswith(tail) else None
+        if number is not None:
+            index = number - target.first
             if index in frames and os.path.basename(target.frame_path(index)) == name:
                 found.append(index)
     return sorted(found)
