@@ -9,7 +9,8 @@
    which is what a batch worker pays once instead of per job. Prints both wall times; the outputs
    of the two runs are checked to be identical.
 2. Stills batches, 512x512 lit PNG, one whole ``skinrender batch`` process each, with
-   ``--workers 1``, ``--workers 2`` and the default: 12 stills of ../shared/models (one per model),
+   ``--workers 1``, ``--workers 2`` and the default: 2, 3 and 5 stills (where a second worker
+   starts to pay), 12 stills of ../shared/models (one per model),
    the 10 Khronos models of ../shared/khronos, and 48 stills (the 12 models from 4 views). Best
    wall seconds of the repeats; the target is ``--workers 2`` within 5 % of ``--workers 1``
    (never slower). Without ../shared, 4 generated strips stand in.
@@ -55,7 +56,16 @@ def stills_manifests(folder: Path, smoke: bool) -> list[tuple[str, str]]:
         for v in ("front", "left", "back", "three-quarter")
         for m in own
     )
-    cases = [("12 stills of shared/models", defaults + twelve)]
+    # The small batches where a second worker starts to pay (run.WORKER_START_SECONDS).
+    few = ["BrainStem.glb", "CesiumMan.glb", "Fox.glb", "Michelle.glb", "Xbot.glb"]
+    cases = [
+        (
+            f"{n} stills ({', '.join(m[:-4] for m in few[:n])})",
+            defaults + "".join(f'\n[[job]]\nmodel = "{models}/{m}"\nout = "out/{{model}}.png"\n' for m in few[:n]),
+        )
+        for n in (2, 3, 5)
+    ]
+    cases.append(("12 stills of shared/models", defaults + twelve))
     if khronos.is_dir():
         ten = "".join(
             f'\n[[job]]\nmodel = "{khronos}/{m}"\nout = "out/{{model}}.png"\n' for m in ("*/*.gl*", "*/glTF/*.gl*")
