@@ -15,6 +15,10 @@
    wall seconds of the repeats; the target is ``--workers 2`` within 5 % of ``--workers 1``
    (never slower). Without ../shared, 4 generated strips stand in.
 
+3. ``--against REV...``: only the 12 stills, run by this tree and by each git revision's ``src``
+   (``git archive``), one batch of each in turn, best and median of ``--repeats`` (the issue's
+   "2x faster than before": ``--against 03df618 --repeats 8``).
+
 ``--smoke``: 2 models of 2 frames, and the stills of 2 generated strips at 64x64 (checks that it runs).
 """
 
@@ -23,6 +27,7 @@ from __future__ import annotations
 import argparse
 import filecmp
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -106,13 +111,56 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="runs of each stills batch and worker count")
     parser.add_argument("--stills-only", action="store_true", help="only the stills batches")
     parser.add_argument("--smoke", action="store_true", help="2 models of 2 frames: checks that the benchmark runs")
+    parser.add_argument(
+        "--against",
+        metavar="REV",
+        nargs="+",
+        help="only the 12 stills, this tree against these git revisions (their src, interleaved)",
+    )
     args = parser.parse_args()
     if args.smoke:
         args.models, args.frames, args.repeats = 2, 2, 1
     print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if args.against:
+        stills_against(args.against, args.repeats, args.smoke)
+        return
     if not args.stills_only:
         batch_against_commands(args)
     stills_table(args.repeats, args.smoke)
+
+
+def stills_against(revisions: list[str], repeats: int, smoke: bool) -> None:
+    """The 12-stills batch (the first of ``stills_manifests`` without ../shared) run by this tree's
+    ``src`` and by each revision's (``git archive``), one run of each in turn: best and median."""
+    with tempfile.TemporaryDirectory(prefix="bench_against_") as tmp:
+        folder = Path(tmp)
+        trees = {"this tree": ROOT / "src"}
+        for revision in revisions:
+            archive = subprocess.run(
+                ["git", "-C", str(ROOT), "archive", revision, "src"], check=True, capture_output=True
+            )
+            (folder / revision).mkdir()
+            subprocess.run(["tar", "-x", "-C", str(folder / revision)], input=archive.stdout, check=True)
+            trees[revision] = folder / revision / "src"
+        label, text = next(case for case in stills_manifests(folder, smoke) if "12 stills" in case[0] or smoke)
+        manifest = folder / "stills.toml"
+        manifest.write_text(text)
+        seconds: dict[str, list[float]] = {name: [] for name in trees}
+        for run in range(repeats + 1):  # the first round writes each tree's bytecode: not timed
+            for name, src in trees.items():
+                env = {**os.environ, "PYTHONPATH": str(src)}
+                env.pop("PYTHONDONTWRITEBYTECODE", None)
+                command = [sys.executable, "-m", "skinrender", "batch", str(manifest), "--quiet", "--overwrite"]
+                started = time.perf_counter()
+                subprocess.run(command, check=True, capture_output=True, env=env)
+                if run:
+                    seconds[name].append(time.perf_counter() - started)
+    print(f"\n{label}, {repeats} interleaved runs of each tree:\n")
+    print("| tree | best s | median s | best / this tree's |")
+    print("|---|---:|---:|---:|")
+    ours = min(seconds["this tree"])
+    for name, times in seconds.items():
+        print(f"| {name} | {min(times):.3f} | {statistics.median(times):.3f} | {min(times) / ours:.2f}x |")
 
 
 def batch_against_commands(args: argparse.Namespace) -> None:
