@@ -61,3 +61,20 @@ def test_smoke_run_exits_0_and_prints_its_tables(gl_ctx, tmp_path, script):
     assert result.returncode == 0, result.stderr
     for text in TABLES.get(script.name, ()):
         assert text in result.stdout, f"{script.name} --smoke did not print {text!r}:\n{result.stdout}"
+
+
+def test_the_batch_benchmark_runs_the_stills_against_a_revision(gl_ctx, tmp_path):
+    if subprocess.run(["git", "-C", str(BENCHMARKS), "rev-parse", "HEAD"], capture_output=True).returncode:
+        pytest.skip("not a git checkout: no revision to compare with")
+    result = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "bench_batch.py"), "--smoke", "--against", "HEAD"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    rows = [
+        line for line in result.stdout.splitlines() if line.startswith("| this tree |") or line.startswith("| HEAD |")
+    ]
+    assert len(rows) == 2, result.stdout
