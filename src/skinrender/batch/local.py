@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import importlib
 import multiprocessing
-import os
 import queue
 import signal
 import sys
@@ -29,11 +28,12 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Callable
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
 from skinrender.batch.processes import descendants, kill
 from skinrender.batch.session import WorkerSession
 from skinrender.batch.work import FramesDone, TaskResult, WorkItem, time_allowed
+from skinrender.terminal import leave
 
 if TYPE_CHECKING:
     from multiprocessing.context import ForkContext, SpawnContext
@@ -99,22 +99,13 @@ def _worker_main(worker: int, todo, events) -> None:
         # events queue to a parent that no longer reads it, nor joining the queue's thread, whose
         # lock the signal may have interrupted (at exit, multiprocessing would wait on it forever).
         events.cancel_join_thread()
-        _leave(stopped.code if isinstance(stopped.code, int) else 1)
+        leave(stopped.code if isinstance(stopped.code, int) else 1)
     # Told to stop, with its work reported and its context released: leave at once. The
     # interpreter's teardown (every module, the driver's libraries) takes a worker 0.05 - 0.1 s,
     # which the batch waits for before it reports.
     events.close()
     events.join_thread()
-    _leave(0)
-
-
-def _leave(code: int) -> NoReturn:
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass  # a reader that left: nothing more can be said
-    os._exit(code)
+    leave(0)
 
 
 def _warm_up() -> None:

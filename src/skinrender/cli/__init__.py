@@ -19,6 +19,7 @@ from skinrender import __version__
 from skinrender.cli import batch, completion, diff, info, pose, render, sheet
 from skinrender.cli.streams import guarded_streams, open_closed_descriptors, printable_lines
 from skinrender.errors import OptionError, SkinrenderError
+from skinrender.terminal import leave
 
 __all__ = ["build_parser", "entry", "main", "parse_arguments"]
 
@@ -62,17 +63,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def entry() -> NoReturn:
     """The ``skinrender`` program (the console script and ``python -m skinrender``): :func:`main`,
-    then exit with its code. An interrupted run leaves through ``os._exit`` once its streams are
-    flushed: CPython ends a process whose KeyboardInterrupt once crossed its C layer by SIGINT at
-    exit, whatever code the run returned, and a pipeline must see the 130 it was promised."""
+    then exit with its code. An interrupted run leaves at once, its streams flushed
+    (:func:`~skinrender.terminal.leave`): CPython ends a process whose KeyboardInterrupt once
+    crossed its C layer by SIGINT at exit, whatever code the run returned, and a pipeline must see
+    the 130 it was promised."""
     code = main()
     if code == EXIT_INTERRUPTED:
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except (OSError, ValueError):
-                pass  # a reader that left: nothing more can be said
-        os._exit(code)
+        leave(code)
     sys.exit(code)
 
 

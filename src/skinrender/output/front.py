@@ -17,7 +17,8 @@ lose, for ``skinrender sheet`` to show (:mod:`skinrender.review.items`):
 
 Every frame of a sequence records the same N, found over the whole sequence, so the chunks of a
 farm render agree and any one frame tells. Other cameras, without ``--thumbnail-time``, record
-nothing: a reader then shows the first frame. The marks change no pixel (``skinrender diff`` and golden tests compare pixels).
+nothing: a reader then shows the first frame. The marks change no pixel (``skinrender diff`` and
+golden tests compare pixels).
 """
 
 from __future__ import annotations
